@@ -1,0 +1,1 @@
+"""Aerodynamic tiers: quasi-steady blade elements (cheap) and, in later issues, the point-vortex model."""

@@ -1,0 +1,225 @@
+"""Quasi-steady blade-element aerodynamics (the cheap tier, DESIGN 6.1).
+
+Per strip, in the strip's section plane (wing-frame y along the chord toward the leading edge, z
+normal; the spanwise velocity component is not modelled):
+
+* translational lift and drag from the Dickinson, Lehmann & Sane (1999) fits
+  ``C_L = 0.225 + 1.58 sin(2.13 a - 7.20 deg)``, ``C_D = 1.92 - 1.55 cos(2.04 a - 9.82 deg)``, with
+  ``a`` the angle between the chord and the strip's velocity folded into [0, 90 deg], the local
+  dynamic pressure ``1/2 rho U^2`` and the strip area ``c dr``; lift normal to the velocity on the side
+  of the plate's pressure face, drag against the velocity;
+* rotational circulation (Sane & Dickinson 2002): a normal force
+  ``pi (3/4 - x0) rho U omega_span c^2 dr`` with ``x0`` the pitch-axis position from the leading edge
+  and ``omega_span`` the wing's angular velocity about its span;
+* non-circulatory added mass of the 2-D plate, ``-d/dt (m_a V_n n)`` with ``m_a = rho pi c^2 / 4 dr``
+  and ``V_n`` the normal velocity of the mid-chord point (its rate by a backward difference over one
+  step).
+
+Circulatory forces act at the quarter chord and the added-mass force at mid-chord (thin-aerofoil
+theory). Velocities come from the MuJoCo state of the wing bodies, so the body's translation and
+rotation and the wind are included. Coefficients are referenced to the local strip velocity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["dickinson_cl", "dickinson_cd", "qs_wing_loads", "GEOM_COLUMNS", "QuasiSteadyAero"]
+
+# columns of the per-strip geometry array (wing frame, m)
+G_AXIS, G_QC, G_MID, G_CHORD, G_WIDTH, G_X0 = 0, 3, 6, 9, 10, 11
+GEOM_COLUMNS = 12
+# columns of the per-strip output array
+S_FORCE_WORLD, S_POINT_WORLD, S_FORCE_WING, S_ALPHA, S_SPEED = 0, 3, 6, 9, 10
+STRIP_COLUMNS = 11
+# columns of the per-wing output array: force and moment about the hinge, world and wing frames
+W_FORCE_WORLD, W_MOMENT_WORLD, W_FORCE_WING, W_MOMENT_WING = 0, 3, 6, 9
+WING_COLUMNS = 12
+
+_DEG = math.pi / 180.0
+
+
+@njit(cache=True, fastmath=False)
+def dickinson_cl(alpha: float) -> float:
+    """Dickinson et al. 1999 translational lift coefficient; alpha in rad, in [0, pi/2]."""
+    return 0.225 + 1.58 * math.sin(2.13 * alpha - 7.20 * _DEG)
+
+
+@njit(cache=True, fastmath=False)
+def dickinson_cd(alpha: float) -> float:
+    """Dickinson et al. 1999 translational drag coefficient; alpha in rad, in [0, pi/2]."""
+    return 1.92 - 1.55 * math.cos(2.04 * alpha - 9.82 * _DEG)
+
+
+@njit(cache=True, fastmath=False)
+def _point_velocity(p0, p1, p2, cvel_b, com, wind):
+    """World velocity of the wing point p relative to the air (from MuJoCo's com-based cvel)."""
+    rx, ry, rz = p0 - com[0], p1 - com[1], p2 - com[2]
+    wx, wy, wz = cvel_b[0], cvel_b[1], cvel_b[2]
+    vx = cvel_b[3] + wy * rz - wz * ry - wind[0]
+    vy = cvel_b[4] + wz * rx - wx * rz - wind[1]
+    vz = cvel_b[5] + wx * ry - wy * rx - wind[2]
+    return vx, vy, vz
+
+
+@njit(cache=True, fastmath=False)
+def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geom, rho, dt,
+                  prev_vn, first, strip_out, wing_out):
+    """Quasi-steady loads of both wings for one step; returns False on a non-finite result.
+
+    xpos (nbody, 3), xmat (nbody, 9), cvel (nbody, 6), subtree_com (nbody, 3): MuJoCo state (world);
+    wing_body (2,) body ids; root_body: id whose subtree_com is cvel's reference point;
+    wind (3,) world air velocity, m/s; geom (2, n, GEOM_COLUMNS) strip geometry in the wing frame;
+    rho kg/m^3; dt s; prev_vn (2, n) mid-chord normal velocity of the previous step (updated);
+    first: treat this as the first step (no added-mass rate); strip_out (2, n, STRIP_COLUMNS) and
+    wing_out (2, WING_COLUMNS) are overwritten (world and wing frames, N and N m about the hinge).
+    """
+    com = subtree_com[root_body]
+    ok = True
+    for w in range(wing_body.shape[0]):
+        b = wing_body[w]
+        R = xmat[b]
+        ox, oy, oz = xpos[b, 0], xpos[b, 1], xpos[b, 2]
+        cv = cvel[b]
+        # wing angular velocity in the wing frame (R^T omega)
+        om_x = R[0] * cv[0] + R[3] * cv[1] + R[6] * cv[2]
+        fx_t = 0.0
+        fy_t = 0.0
+        fz_t = 0.0
+        mx_t = 0.0
+        my_t = 0.0
+        mz_t = 0.0
+        for i in range(geom.shape[1]):
+            g = geom[w, i]
+            c = g[G_CHORD]
+            dr = g[G_WIDTH]
+            x0 = g[G_X0]
+            # --- velocity of the pitch-axis point, in the wing frame
+            ax, ay, az = g[G_AXIS], g[G_AXIS + 1], g[G_AXIS + 2]
+            px = ox + R[0] * ax + R[1] * ay + R[2] * az
+            py = oy + R[3] * ax + R[4] * ay + R[5] * az
+            pz = oz + R[6] * ax + R[7] * ay + R[8] * az
+            vx, vy, vz = _point_velocity(px, py, pz, cv, com, wind)
+            uy = R[1] * vx + R[4] * vy + R[7] * vz
+            uz = R[2] * vx + R[5] * vy + R[8] * vz
+            u2 = uy * uy + uz * uz
+            u = math.sqrt(u2)
+            fy = 0.0
+            fz = 0.0
+            alpha = 0.0
+            if u > 1e-12:
+                a_abs = math.atan2(abs(uz), uy)  # [0, pi]: chord vs velocity, leading edge first < pi/2
+                a_eff = a_abs if a_abs <= 0.5 * math.pi else math.pi - a_abs
+                alpha = a_eff
+                q = 0.5 * rho * u2 * c * dr
+                cl = dickinson_cl(a_eff)
+                cd = dickinson_cd(a_eff)
+                # drag opposes the velocity; lift is normal to it, toward the pressure-face normal
+                edy, edz = -uy / u, -uz / u
+                nsgn = -1.0 if uz > 0.0 else 1.0
+                ely, elz = -uz / u, uy / u
+                if elz * nsgn < 0.0:
+                    ely, elz = -ely, -elz
+                fy = q * (cl * ely + cd * edy)
+                fz = q * (cl * elz + cd * edz)
+                # rotational circulation about the pitch axis, measured from the leading (first) edge
+                lead = x0 if uy >= 0.0 else 1.0 - x0
+                sgn = 1.0 if uy >= 0.0 else -1.0
+                fz += math.pi * (0.75 - lead) * rho * u * om_x * sgn * c * c * dr
+            # --- added mass from the mid-chord normal velocity
+            mx_, my_, mz_ = g[G_MID], g[G_MID + 1], g[G_MID + 2]
+            qx = ox + R[0] * mx_ + R[1] * my_ + R[2] * mz_
+            qy = oy + R[3] * mx_ + R[4] * my_ + R[5] * mz_
+            qz = oz + R[6] * mx_ + R[7] * my_ + R[8] * mz_
+            wx_, wy_, wz_ = _point_velocity(qx, qy, qz, cv, com, wind)
+            vn = R[2] * wx_ + R[5] * wy_ + R[8] * wz_
+            dvn = 0.0 if first else (vn - prev_vn[w, i]) / dt
+            prev_vn[w, i] = vn
+            ma = rho * math.pi * 0.25 * c * c * dr
+            amy = ma * vn * om_x
+            amz = -ma * dvn
+            # --- to world, moments about the hinge
+            qcx, qcy, qcz = g[G_QC], g[G_QC + 1], g[G_QC + 2]
+            cx = ox + R[0] * qcx + R[1] * qcy + R[2] * qcz
+            cy = oy + R[3] * qcx + R[4] * qcy + R[5] * qcz
+            cz = oz + R[6] * qcx + R[7] * qcy + R[8] * qcz
+            fwx = R[1] * fy + R[2] * fz
+            fwy = R[4] * fy + R[5] * fz
+            fwz = R[7] * fy + R[8] * fz
+            awx = R[1] * amy + R[2] * amz
+            awy = R[4] * amy + R[5] * amz
+            awz = R[7] * amy + R[8] * amz
+            rcx, rcy, rcz = cx - ox, cy - oy, cz - oz
+            rmx, rmy, rmz = qx - ox, qy - oy, qz - oz
+            mx_t += rcy * fwz - rcz * fwy + rmy * awz - rmz * awy
+            my_t += rcz * fwx - rcx * fwz + rmz * awx - rmx * awz
+            mz_t += rcx * fwy - rcy * fwx + rmx * awy - rmy * awx
+            tx, ty, tz = fwx + awx, fwy + awy, fwz + awz
+            fx_t += tx
+            fy_t += ty
+            fz_t += tz
+            so = strip_out[w, i]
+            so[S_FORCE_WORLD] = tx
+            so[S_FORCE_WORLD + 1] = ty
+            so[S_FORCE_WORLD + 2] = tz
+            so[S_POINT_WORLD] = cx
+            so[S_POINT_WORLD + 1] = cy
+            so[S_POINT_WORLD + 2] = cz
+            so[S_FORCE_WING] = 0.0
+            so[S_FORCE_WING + 1] = fy + amy
+            so[S_FORCE_WING + 2] = fz + amz
+            so[S_ALPHA] = alpha
+            so[S_SPEED] = u
+        wo = wing_out[w]
+        wo[W_FORCE_WORLD] = fx_t
+        wo[W_FORCE_WORLD + 1] = fy_t
+        wo[W_FORCE_WORLD + 2] = fz_t
+        wo[W_MOMENT_WORLD] = mx_t
+        wo[W_MOMENT_WORLD + 1] = my_t
+        wo[W_MOMENT_WORLD + 2] = mz_t
+        for k in range(3):
+            wo[W_FORCE_WING + k] = R[k] * fx_t + R[3 + k] * fy_t + R[6 + k] * fz_t
+            wo[W_MOMENT_WING + k] = R[k] * mx_t + R[3 + k] * my_t + R[6 + k] * mz_t
+        for k in range(WING_COLUMNS):
+            if not math.isfinite(wo[k]):
+                ok = False
+    return ok
+
+
+def strip_geometry(strips, n_wings: int = 2) -> np.ndarray:
+    """Pack a :class:`~fmav_mujoco.planform.Strips` into the kernel's (n_wings, n, GEOM_COLUMNS) array."""
+    g = np.zeros((strips.n, GEOM_COLUMNS))
+    g[:, G_AXIS:G_AXIS + 3] = strips.axis_point
+    g[:, G_QC:G_QC + 3] = strips.quarter_chord_point
+    g[:, G_MID:G_MID + 3] = strips.mid_chord_point
+    g[:, G_CHORD] = strips.chord
+    g[:, G_WIDTH] = strips.width
+    g[:, G_X0] = strips.pitch_axis
+    return np.ascontiguousarray(np.broadcast_to(g, (n_wings,) + g.shape).copy())
+
+
+class QuasiSteadyAero:
+    """The quasi-steady tier behind the simulator's aero interface (``bind``, ``reset``, ``step``)."""
+
+    name = "quasi_steady"
+
+    def bind(self, sim) -> None:
+        self._geom = strip_geometry(sim.strips)
+        self._prev_vn = np.zeros((2, sim.strips.n))
+        self._rho = float(sim.vehicle.fluid_density)
+        self._first = True
+
+    def reset(self) -> None:
+        self._prev_vn[:] = 0.0
+        self._first = True
+
+    def step(self, sim) -> bool:
+        d = sim.data
+        ok = qs_wing_loads(d.xpos, d.xmat, d.cvel, d.subtree_com, sim.wing_body_ids, sim.root_body_id,
+                           sim.wind_world, self._geom, self._rho, sim.dt, self._prev_vn, self._first,
+                           sim.loads.strip_array, sim.loads.wing_array)
+        self._first = False
+        return ok

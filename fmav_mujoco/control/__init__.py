@@ -1,0 +1,1 @@
+"""Trim, the wingbeat actuation map and hover controllers."""

@@ -1,0 +1,478 @@
+"""The MuJoCo stepping loop with per-step aerodynamic force injection (DESIGN 5).
+
+Every physics step: evaluate the wing kinematics at the current wingbeat phase and set the servo
+targets -> ``mj_step1`` (positions, velocities) -> the aero model computes strip loads from the wing
+bodies' state -> ``qfrc_applied`` is zeroed and filled with one ``mj_applyFT`` per wing (the exact
+resultant of its strip loads about the hinge, equivalent to one call per strip for a rigid wing) ->
+``mj_step2``. No process-global MuJoCo callbacks are used, so any number of simulators can live in
+one process.
+
+Servo targets carry velocity and inertia feed-forward: a position actuator gives
+``kp (ctrl - q) - kv qdot``, so ``ctrl = q_ref + (kv/kp) qdot_ref + (M0/kp) qddot_ref`` (M0 the joint's
+diagonal inertia at the reference configuration) turns it into ``kp e + kv edot + M0 qddot_ref``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import mujoco
+import numpy as np
+from numba import njit
+
+from .aero.quasi_steady import (QuasiSteadyAero, STRIP_COLUMNS, S_ALPHA, S_FORCE_WING, S_FORCE_WORLD,
+                                S_POINT_WORLD, S_SPEED, W_FORCE_WING, W_FORCE_WORLD, W_MOMENT_WING,
+                                W_MOMENT_WORLD, WING_COLUMNS)
+from .kinematics import Harmonic, Kinematics, I_SPLIT, I_STROKE_AMP, I_STROKE_OFF
+from .vehicles import JOINTS, VehicleSpec, load
+
+__all__ = ["Simulator", "SimulationDiverged", "WingLoads", "Loads", "AERO_MODELS", "BodyState"]
+
+
+class SimulationDiverged(RuntimeError):
+    """The simulation produced non-finite values or MuJoCo raised a warning."""
+
+
+class NoAero:
+    """Aerodynamics switched off (zero loads)."""
+
+    name = "none"
+
+    def bind(self, sim) -> None:
+        pass
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, sim) -> bool:
+        return True
+
+
+AERO_MODELS: dict[str, Callable] = {"quasi_steady": QuasiSteadyAero, "none": NoAero}
+
+
+class WingLoads:
+    """Loads of one wing for the current step (views into the simulator's buffers, updated in place).
+
+    Attributes:
+        force_world, moment_world: (3,) resultant aerodynamic force (N) and moment about the hinge
+            (N m), world frame.
+        force_wing, moment_wing: the same in the wing frame.
+        strip_force_world: (n, 3) per-strip force, N, world frame.
+        strip_point_world: (n, 3) quarter-chord point of each strip, m, world frame.
+        strip_force_wing: (n, 3) per-strip force, N, wing frame.
+        strip_alpha: (n,) angle of attack folded into [0, pi/2], rad.
+        strip_speed: (n,) in-plane speed of the strip's pitch-axis point, m/s.
+    """
+
+    def __init__(self, strip: np.ndarray, wing: np.ndarray) -> None:
+        self.force_world = wing[W_FORCE_WORLD:W_FORCE_WORLD + 3]
+        self.moment_world = wing[W_MOMENT_WORLD:W_MOMENT_WORLD + 3]
+        self.force_wing = wing[W_FORCE_WING:W_FORCE_WING + 3]
+        self.moment_wing = wing[W_MOMENT_WING:W_MOMENT_WING + 3]
+        self.strip_force_world = strip[:, S_FORCE_WORLD:S_FORCE_WORLD + 3]
+        self.strip_point_world = strip[:, S_POINT_WORLD:S_POINT_WORLD + 3]
+        self.strip_force_wing = strip[:, S_FORCE_WING:S_FORCE_WING + 3]
+        self.strip_alpha = strip[:, S_ALPHA]
+        self.strip_speed = strip[:, S_SPEED]
+
+
+class Loads:
+    """Aerodynamic loads of all wings: ``wing_left``, ``wing_right`` (:class:`WingLoads`), ``total_force_world``."""
+
+    def __init__(self, sides: tuple[str, ...], n_strips: int) -> None:
+        self.strip_array = np.zeros((len(sides), n_strips, STRIP_COLUMNS))
+        self.wing_array = np.zeros((len(sides), WING_COLUMNS))
+        self.wings = [WingLoads(self.strip_array[i], self.wing_array[i]) for i in range(len(sides))]
+        for side, w in zip(sides, self.wings):
+            setattr(self, f"wing_{side}", w)
+
+    @property
+    def total_force_world(self) -> np.ndarray:
+        return self.wing_array[:, W_FORCE_WORLD:W_FORCE_WORLD + 3].sum(axis=0)
+
+
+@dataclass
+class BodyState:
+    """Body state (world frame unless named otherwise).
+
+    position_world (3,) m; quat_wxyz (4,); velocity_world (3,) m/s; angular_velocity_body (3,) rad/s;
+    euler (3,) roll, pitch, yaw in rad (z-y-x intrinsic).
+    """
+
+    position_world: np.ndarray
+    quat_wxyz: np.ndarray
+    velocity_world: np.ndarray
+    angular_velocity_body: np.ndarray
+
+    @property
+    def euler(self) -> np.ndarray:
+        return quat_to_euler(self.quat_wxyz)
+
+
+def vehicle_inertia(sim: "Simulator") -> np.ndarray:
+    """(3, 3) inertia of the whole vehicle about its CoM in the body frame, kg m^2 (current pose)."""
+    m, d = sim.model, sim.data
+    root = sim.root_body_id
+    com = d.subtree_com[root]
+    out = np.zeros((3, 3))
+    for b in range(m.nbody):
+        if m.body_rootid[b] != root:
+            continue
+        R = d.ximat[b].reshape(3, 3)
+        r = d.xipos[b] - com
+        out += R @ np.diag(m.body_inertia[b]) @ R.T + m.body_mass[b] * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+    Rb = d.xmat[root].reshape(3, 3)
+    return Rb.T @ out @ Rb
+
+
+def quat_to_euler(q: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw (rad, z-y-x intrinsic) of a wxyz quaternion."""
+    w, x, y, z = (float(v) for v in q / np.linalg.norm(q))
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.array([roll, pitch, yaw])
+
+
+@njit(cache=True, fastmath=False)
+def _servo_ctrl(q, qd, qdd, ffv, ffa, act_index, ctrl):
+    """ctrl[act_index[w, j]] = q + ffv qd + ffa qdd for every wing w and joint j."""
+    for w in range(act_index.shape[0]):
+        for j in range(3):
+            ctrl[act_index[w, j]] = q[w, j] + ffv[w, j] * qd[w, j] + ffa[w, j] * qdd[w, j]
+
+
+class Simulator:
+    """A vehicle stepped in MuJoCo with aerodynamic loads injected at every physics step.
+
+    Args:
+        vehicle: a :class:`~fmav_mujoco.vehicles.VehicleSpec`, or a preset name / MJCF path.
+        aero: "quasi_steady" (default), "none", or an object with ``bind(sim)``, ``reset()`` and
+            ``step(sim) -> bool`` that fills ``sim.loads`` (strip and wing arrays) from ``sim.data``.
+        kinematics: the wingbeat law; default the vehicle's nominal one.
+        n_strips: strips per wing (default from the vehicle); strip_kind "radial" or "straight".
+        clamp_body: hold the vehicle body fixed at its reset pose (trim, force measurements), or,
+            with ``body_twist``, move it at that constant velocity (stability derivatives).
+        body_twist: (6,) prescribed body velocity for a clamped body: linear (m/s, world frame) and
+            angular (rad/s, body frame).
+        wind_world: (3,) uniform wind velocity, m/s, world frame.
+
+    Attributes:
+        model, data: this simulator's own MuJoCo model and data.
+        loads: :class:`Loads` of the current step.
+        phase: wingbeat phase in cycles (integrated as ``f dt`` per step); ``wingbeat``: whole
+            wingbeats completed.
+        on_half_wingbeat: callbacks ``f(sim)`` run each time the phase crosses a multiple of 1/2.
+            Stroke amplitude and offset may be changed there (each wing takes them up at its next
+            stroke reversal, so the angles never jump).
+        on_wingbeat: callbacks ``f(sim)`` run when the phase crosses a whole number (the start of
+            the downstroke); the split cycle may only be changed there.
+        wingbeat_mean: :class:`BodyState` averaged over the last whole wingbeat, updated every half
+            wingbeat (free vehicles).
+    """
+
+    def __init__(
+        self,
+        vehicle: VehicleSpec | str = "fmav",
+        aero="quasi_steady",
+        kinematics: Kinematics | None = None,
+        n_strips: int | None = None,
+        strip_kind: str = "radial",
+        clamp_body: bool = False,
+        wind_world=(0.0, 0.0, 0.0),
+        body_twist=None,
+    ) -> None:
+        self.vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
+        self.model = copy.copy(self.vehicle.model)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.sides = self.vehicle.sides
+        self.strips = self.vehicle.planform.strips(n_strips or self.vehicle.n_strips, kind=strip_kind)
+        self.wing_body_ids = np.array([m.body(f"wing_{s}").id for s in self.sides], dtype=np.int64)
+        self.root_body_id = int(m.body_rootid[self.wing_body_ids[0]])
+        self._wing_quat0 = m.body_quat[self.wing_body_ids].copy()
+        self._jnt = np.array([[m.joint(f"{j}_{s}").id for j in JOINTS] for s in self.sides])
+        self._qadr = m.jnt_qposadr[self._jnt]
+        self._dadr = m.jnt_dofadr[self._jnt]
+        self._act = np.array([[m.actuator(f"{j}_{s}").id for j in JOINTS] for s in self.sides], dtype=np.int64)
+        kp = m.actuator_gainprm[self._act, 0]
+        kv = -m.actuator_biasprm[self._act, 2]
+        self._ffv = np.ascontiguousarray(kv / kp)
+        self._ffa = np.ascontiguousarray(m.dof_M0[self._dadr] / kp)
+        self._free_qadr = self._free_dadr = None
+        if self.vehicle.free:
+            fj = int(np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0])
+            self._free_qadr, self._free_dadr = int(m.jnt_qposadr[fj]), int(m.jnt_dofadr[fj])
+        self.clamp_body = bool(clamp_body)
+        self.body_twist = np.zeros(6) if body_twist is None else np.array(body_twist, dtype=float)
+        if self.body_twist.shape != (6,) or not np.all(np.isfinite(self.body_twist)):
+            raise ValueError(f"body_twist must be six finite numbers (m/s, rad/s), got {body_twist!r}")
+        self.wind_world = np.array(wind_world, dtype=float)
+        if self.wind_world.shape != (3,) or not np.all(np.isfinite(self.wind_world)):
+            raise ValueError(f"wind_world must be three finite numbers (m/s), got {wind_world!r}")
+        self.loads = Loads(self.sides, self.strips.n)
+        self._q = np.zeros((2, 3))
+        self._qd = np.zeros((2, 3))
+        self._qdd = np.zeros((2, 3))
+        self._phi_latch = np.full((2, 2), np.nan)
+        self.on_half_wingbeat: list[Callable[["Simulator"], None]] = []
+        self.on_wingbeat: list[Callable[["Simulator"], None]] = []
+        if isinstance(aero, str):
+            if aero not in AERO_MODELS:
+                raise ValueError(f"aero = {aero!r}; available tiers: {sorted(AERO_MODELS)}")
+            aero = AERO_MODELS[aero]()
+        self.aero = aero
+        self.aero.bind(self)
+        self.kinematics = kinematics or self.vehicle.default_kinematics
+        self.set_kinematics(self.kinematics)
+        self.reset()
+
+    # ----------------------------------------------------------------------------------- set-up
+    @property
+    def dt(self) -> float:
+        return float(self.model.opt.timestep)
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def steps_per_wingbeat(self) -> int:
+        return int(round(1.0 / (self.kinematics.frequency * self.dt)))
+
+    def set_kinematics(self, kinematics: Kinematics) -> None:
+        """Use a new wingbeat law; the stroke-plane angle is applied to the wing mounts."""
+        if not isinstance(kinematics, Kinematics):
+            raise TypeError(f"kinematics must be a fmav_mujoco.kinematics.Kinematics, got {type(kinematics).__name__}")
+        self.kinematics = kinematics
+        beta = kinematics.stroke_plane_angle
+        tilt = np.array([math.cos(beta / 2), 0.0, math.sin(beta / 2), 0.0])
+        for i, b in enumerate(self.wing_body_ids):
+            out = np.zeros(4)
+            mujoco.mju_mulQuat(out, tilt, self._wing_quat0[i])
+            self.model.body_quat[b] = out
+
+    def reset(self, keyframe: str | None = "hover", position_world=None, quat_wxyz=None,
+              velocity_world=None, angular_velocity_body=None) -> None:
+        """Reset to a keyframe (if the model has it) with the wings on their reference trajectory at
+        phase 0, optionally overriding the body pose and velocity.
+
+        position_world and quat_wxyz set the body pose. For a free vehicle, velocity_world (m/s) and
+        angular_velocity_body (rad/s) are those of the whole vehicle: the body's own velocity is
+        chosen so that the vehicle's linear momentum is M v and its angular momentum about its CoM
+        is I omega (default zero), so the moving wings do not kick the body at the start.
+        """
+        m, d = self.model, self.data
+        kid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, keyframe) if keyframe else -1
+        if kid >= 0:
+            mujoco.mj_resetDataKeyframe(m, d, kid)
+        else:
+            mujoco.mj_resetData(m, d)
+        if self._free_qadr is not None:
+            qa, da = self._free_qadr, self._free_dadr
+            for name, value, target, sl, n in (("position_world", position_world, d.qpos, slice(qa, qa + 3), 3),
+                                               ("quat_wxyz", quat_wxyz, d.qpos, slice(qa + 3, qa + 7), 4),
+                                               ("velocity_world", velocity_world, d.qvel, slice(da, da + 3), 3),
+                                               ("angular_velocity_body", angular_velocity_body, d.qvel,
+                                                slice(da + 3, da + 6), 3)):
+                if value is None:
+                    continue
+                arr = np.asarray(value, dtype=float)
+                if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+                    raise ValueError(f"{name} must be {n} finite numbers, got {value!r}")
+                if name == "quat_wxyz":
+                    if np.linalg.norm(arr) == 0:
+                        raise ValueError("quat_wxyz must not be zero")
+                    arr = arr / np.linalg.norm(arr)
+                target[sl] = arr
+            self._clamp_qpos = d.qpos[qa:qa + 7].copy()
+            if self.clamp_body:
+                d.qvel[da:da + 6] = self.body_twist
+        self.phase = 0.0
+        self.wingbeat = 0
+        self._phi_latch[:] = np.nan
+        self._down = np.ones(2, dtype=bool)
+        self._half = 0
+        self.kinematics.evaluate(0.0, self._q, self._qd, self._qdd)
+        for w in range(len(self.sides)):
+            d.qpos[self._qadr[w]] = self._q[w]
+            d.qvel[self._dadr[w]] = self._qd[w]
+        if self._free_qadr is not None and not self.clamp_body:
+            v = np.zeros(3) if velocity_world is None else d.qvel[self._free_dadr:self._free_dadr + 3].copy()
+            w = np.zeros(3) if angular_velocity_body is None else d.qvel[self._free_dadr + 3:self._free_dadr + 6].copy()
+            self._match_momentum(v, w)
+        self.aero.reset()
+        self._sum_qpos = np.zeros(7)
+        self._sum_qvel = np.zeros(6)
+        self._n_sum = 0
+        self._halves: list = []
+        self.wingbeat_mean: BodyState | None = None
+        mujoco.mj_forward(m, d)
+        self._warnings0 = np.array([w.number for w in d.warning])
+
+    def _match_momentum(self, v_world: np.ndarray, w_body: np.ndarray) -> None:
+        """Set the free joint's velocity so the vehicle's momenta are M v and I w (w in the body frame)."""
+        m, d = self.model, self.data
+        da, root = self._free_dadr, self.root_body_id
+        for _ in range(3):  # the angular correction moves the CoM velocity a little: iterate
+            mujoco.mj_forward(m, d)
+            mujoco.mj_subtreeVel(m, d)
+            R = d.xmat[root].reshape(3, 3)
+            inertia_world = R @ vehicle_inertia(self) @ R.T
+            d.qvel[da + 3:da + 6] += R.T @ np.linalg.solve(inertia_world, inertia_world @ (R @ w_body)
+                                                            - d.subtree_angmom[root])
+            mujoco.mj_forward(m, d)
+            mujoco.mj_subtreeVel(m, d)
+            d.qvel[da:da + 3] += v_world - d.subtree_linvel[root]
+
+    # ----------------------------------------------------------------------------------- stepping
+    def step(self, n: int = 1) -> None:
+        """Advance n physics steps."""
+        m, d = self.model, self.data
+        kin = self.kinematics
+        f_dt = kin.frequency * self.dt
+        for _ in range(n):
+            kin.evaluate(self.phase, self._q, self._qd, self._qdd, self._phi_latch)
+            _servo_ctrl(self._q, self._qd, self._qdd, self._ffv, self._ffa, self._act, d.ctrl)
+            mujoco.mj_step1(m, d)
+            d.qfrc_applied[:] = 0.0
+            if not self.aero.step(self):
+                raise SimulationDiverged(
+                    f"aerodynamic loads became non-finite at step time {d.time:.6f} s (wingbeat {self.wingbeat})"
+                )
+            wa = self.loads.wing_array
+            for w in range(wa.shape[0]):
+                b = self.wing_body_ids[w]
+                mujoco.mj_applyFT(m, d, wa[w, 0:3], wa[w, 3:6], d.xpos[b], int(b), d.qfrc_applied)
+            mujoco.mj_step2(m, d)
+            if self._free_qadr is not None:
+                qa, da = self._free_qadr, self._free_dadr
+                if self.clamp_body:
+                    self._prescribe_body(qa, da)
+                self._sum_qpos += d.qpos[qa:qa + 7]
+                self._sum_qvel += d.qvel[da:da + 6]
+                self._n_sum += 1
+            self._advance_phase(f_dt)
+
+    def _prescribe_body(self, qa: int, da: int) -> None:
+        d = self.data
+        tw = self.body_twist
+        t = d.time
+        d.qpos[qa:qa + 3] = self._clamp_qpos[0:3] + tw[0:3] * t
+        if np.any(tw[3:6]):
+            turn = np.zeros(4)
+            mujoco.mju_axisAngle2Quat(turn, tw[3:6] / np.linalg.norm(tw[3:6]), np.linalg.norm(tw[3:6]) * t)
+            q = np.zeros(4)
+            mujoco.mju_mulQuat(q, self._clamp_qpos[3:7], turn)
+            d.qpos[qa + 3:qa + 7] = q
+        else:
+            d.qpos[qa + 3:qa + 7] = self._clamp_qpos[3:7]
+        d.qvel[da:da + 6] = tw
+
+    def _advance_phase(self, f_dt: float) -> None:
+        # snap to half-wingbeats so that a whole number of steps per wingbeat stays exact despite
+        # round-off; the kernels see the same phase, so their half-stroke test agrees with this one
+        p = self.phase + f_dt
+        snapped = round(2.0 * p) * 0.5
+        if abs(p - snapped) < 1e-9:
+            p = snapped
+        self.phase = p
+        kin = self.kinematics
+        harmonic = isinstance(kin, Harmonic)
+        frac = p - math.floor(p)
+        for w in range(2):
+            down = frac < (kin.params[w, I_SPLIT] if harmonic else 0.5)
+            if down != self._down[w]:
+                self._down[w] = down
+                if harmonic:
+                    # the half-stroke just ended reached its target: it starts the next one, whose
+                    # target comes from the parameters now in force; so changes never make phi jump
+                    half = 0.5 * kin.params[w, I_STROKE_AMP]
+                    off = kin.params[w, I_STROKE_OFF]
+                    start = self._phi_latch[w, 1]
+                    if math.isnan(start):
+                        start = off - half if down else off + half
+                    self._phi_latch[w, 0] = start
+                    self._phi_latch[w, 1] = off + half if down else off - half
+        half_index = math.floor(2.0 * p)
+        if half_index != self._half:
+            self._half = half_index
+            whole = half_index % 2 == 0
+            if whole:
+                self.wingbeat += 1
+                self._check_health()
+            self._update_mean()
+            for cb in self.on_half_wingbeat:
+                cb(self)
+            if whole:
+                for cb in self.on_wingbeat:
+                    cb(self)
+
+    def _check_health(self) -> None:
+        d = self.data
+        numbers = np.array([w.number for w in d.warning])
+        new = np.flatnonzero(numbers > self._warnings0)
+        if new.size or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            names = [mujoco.mjtWarning(int(i)).name for i in new]
+            raise SimulationDiverged(
+                f"MuJoCo reported {names or 'non-finite state'} by time {d.time:.6f} s (wingbeat {self.wingbeat})"
+            )
+
+    def _update_mean(self) -> None:
+        """Sliding mean over the last whole wingbeat (two half-wingbeat sums), set every half wingbeat."""
+        if not self._n_sum:
+            return
+        self._halves.append((self._sum_qpos.copy(), self._sum_qvel.copy(), self._n_sum))
+        self._sum_qpos[:] = 0.0
+        self._sum_qvel[:] = 0.0
+        self._n_sum = 0
+        if len(self._halves) > 2:
+            self._halves.pop(0)
+        if len(self._halves) < 2:
+            return
+        n = sum(h[2] for h in self._halves)
+        qm = sum(h[0] for h in self._halves) / n
+        vm = sum(h[1] for h in self._halves) / n
+        self.wingbeat_mean = BodyState(qm[0:3], qm[3:7] / np.linalg.norm(qm[3:7]), vm[0:3], vm[3:6])
+
+    # ----------------------------------------------------------------------------------- outputs
+    @property
+    def body(self) -> BodyState:
+        """Instantaneous body state (a copy)."""
+        if self._free_qadr is None:
+            raise AttributeError(f"vehicle {self.vehicle.name!r} has no free body")
+        qa, da = self._free_qadr, self._free_dadr
+        d = self.data
+        return BodyState(d.qpos[qa:qa + 3].copy(), d.qpos[qa + 3:qa + 7].copy(), d.qvel[da:da + 3].copy(),
+                         d.qvel[da + 3:da + 6].copy())
+
+    @property
+    def com_world(self) -> np.ndarray:
+        """Centre of mass of the whole vehicle (body and wings), m, world frame."""
+        return self.data.subtree_com[self.root_body_id].copy()
+
+    @property
+    def joint_angles(self) -> np.ndarray:
+        """(n_wings, 3) [phi, theta, psi] joint angles, rad."""
+        return self.data.qpos[self._qadr].copy()
+
+    def reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reference joint angles, rates and accelerations at the current phase, each (n_wings, 3)."""
+        q, qd, qdd = np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3))
+        self.kinematics.evaluate(self.phase, q, qd, qdd, self._phi_latch)
+        n = len(self.sides)
+        return q[:n], qd[:n], qdd[:n]
+
+    @property
+    def tracking_error(self) -> np.ndarray:
+        """(n_wings, 3) reference minus actual joint angle, rad."""
+        return self.reference()[0] - self.joint_angles
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo warnings raised since the last reset, by name."""
+        return {mujoco.mjtWarning(i).name: int(w.number - self._warnings0[i])
+                for i, w in enumerate(self.data.warning) if w.number > self._warnings0[i]}
