@@ -2,9 +2,9 @@
 
 Every physics step: evaluate the wing kinematics at the current wingbeat phase and set the servo
 targets -> ``mj_step1`` (positions, velocities) -> the aero model computes strip loads from the wing
-bodies' state -> ``qfrc_applied`` is zeroed and filled with one ``mj_applyFT`` per wing (the exact
-resultant of its strip loads about the hinge, equivalent to one call per strip for a rigid wing) ->
-``mj_step2``. No process-global MuJoCo callbacks are used, so any number of simulators can live in
+bodies' state -> ``qfrc_applied`` is overwritten with the generalised forces of each wing's
+resultant (strip loads summed about the hinge: for a rigid wing the same as one ``mj_applyFT`` per
+strip, and computed in numba exactly as ``mj_applyFT`` does, which a test checks) -> ``mj_step2``. No process-global MuJoCo callbacks are used, so any number of simulators can live in
 one process.
 
 Servo targets carry velocity and inertia feed-forward: a position actuator gives
@@ -139,11 +139,56 @@ def quat_to_euler(q: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, fastmath=False)
+def wrench_to_qfrc(wing_out, xpos, xmat, xaxis, xanchor, wing_body, jnt, dof, base_body, base_dof, qfrc):
+    """qfrc[:] = generalised forces of each wing's force and moment about its hinge (world frame).
+
+    The same as zeroing qfrc and calling ``mj_applyFT`` once per wing at its hinge: a hinge joint
+    j gets a_j . (M + (o - anchor_j) x F); a free joint gets F (world) on its linear DOFs and
+    R^T (M + (o - p_base) x F) on its angular DOFs (body frame), o being the hinge.
+    """
+    qfrc[:] = 0.0
+    for w in range(wing_body.shape[0]):
+        b = wing_body[w]
+        fx, fy, fz = wing_out[w, 0], wing_out[w, 1], wing_out[w, 2]
+        mx, my, mz = wing_out[w, 3], wing_out[w, 4], wing_out[w, 5]
+        ox, oy, oz = xpos[b, 0], xpos[b, 1], xpos[b, 2]
+        for j in range(3):
+            jj = jnt[w, j]
+            rx, ry, rz = ox - xanchor[jj, 0], oy - xanchor[jj, 1], oz - xanchor[jj, 2]
+            tx = mx + ry * fz - rz * fy
+            ty = my + rz * fx - rx * fz
+            tz = mz + rx * fy - ry * fx
+            qfrc[dof[w, j]] += xaxis[jj, 0] * tx + xaxis[jj, 1] * ty + xaxis[jj, 2] * tz
+        if base_dof >= 0:
+            R = xmat[base_body]
+            rx, ry, rz = ox - xpos[base_body, 0], oy - xpos[base_body, 1], oz - xpos[base_body, 2]
+            tx = mx + ry * fz - rz * fy
+            ty = my + rz * fx - rx * fz
+            tz = mz + rx * fy - ry * fx
+            qfrc[base_dof] += fx
+            qfrc[base_dof + 1] += fy
+            qfrc[base_dof + 2] += fz
+            qfrc[base_dof + 3] += R[0] * tx + R[3] * ty + R[6] * tz
+            qfrc[base_dof + 4] += R[1] * tx + R[4] * ty + R[7] * tz
+            qfrc[base_dof + 5] += R[2] * tx + R[5] * ty + R[8] * tz
+
+
+@njit(cache=True, fastmath=False)
 def _servo_ctrl(q, qd, qdd, ffv, ffa, act_index, ctrl):
     """ctrl[act_index[w, j]] = q + ffv qd + ffa qdd for every wing w and joint j."""
     for w in range(act_index.shape[0]):
         for j in range(3):
             ctrl[act_index[w, j]] = q[w, j] + ffv[w, j] * qd[w, j] + ffa[w, j] * qdd[w, j]
+
+
+class _DataViews:
+    """numpy views of MjData arrays, made once (each attribute access of MjData builds a new view)."""
+
+    NAMES = ("xpos", "xmat", "xaxis", "xanchor", "cvel", "subtree_com", "qvel", "qacc", "qfrc_applied", "ctrl")
+
+    def __init__(self, data: mujoco.MjData) -> None:
+        for name in self.NAMES:
+            setattr(self, name, getattr(data, name))
 
 
 class Simulator:
@@ -189,6 +234,7 @@ class Simulator:
         self.vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
         self.model = copy.copy(self.vehicle.model)
         self.data = mujoco.MjData(self.model)
+        self.views = _DataViews(self.data)
         m = self.model
         self.sides = self.vehicle.sides
         self.strips = self.vehicle.planform.strips(n_strips or self.vehicle.n_strips, kind=strip_kind)
@@ -203,10 +249,14 @@ class Simulator:
         kv = -m.actuator_biasprm[self._act, 2]
         self._ffv = np.ascontiguousarray(kv / kp)
         self._ffa = np.ascontiguousarray(m.dof_M0[self._dadr] / kp)
+        self.wing_joint_ids = np.ascontiguousarray(self._jnt, dtype=np.int64)
+        self.wing_dof_ids = np.ascontiguousarray(self._dadr, dtype=np.int64)
         self._free_qadr = self._free_dadr = None
+        self.base_body_id, self.base_dof = self.root_body_id, -1
         if self.vehicle.free:
             fj = int(np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0])
             self._free_qadr, self._free_dadr = int(m.jnt_qposadr[fj]), int(m.jnt_dofadr[fj])
+            self.base_body_id, self.base_dof = int(m.jnt_bodyid[fj]), self._free_dadr
         self.clamp_body = bool(clamp_body)
         self.body_twist = np.zeros(6) if body_twist is None else np.array(body_twist, dtype=float)
         if self.body_twist.shape != (6,) or not np.all(np.isfinite(self.body_twist)):
@@ -218,6 +268,8 @@ class Simulator:
         self._q = np.zeros((2, 3))
         self._qd = np.zeros((2, 3))
         self._qdd = np.zeros((2, 3))
+        #: prescribed joint accelerations of the current step (n_wings, 3), rad/s^2
+        self.reference_qdd = self._qdd
         self._phi_latch = np.full((2, 2), np.nan)
         self.on_half_wingbeat: list[Callable[["Simulator"], None]] = []
         self.on_wingbeat: list[Callable[["Simulator"], None]] = []
@@ -337,18 +389,23 @@ class Simulator:
         f_dt = kin.frequency * self.dt
         for _ in range(n):
             kin.evaluate(self.phase, self._q, self._qd, self._qdd, self._phi_latch)
-            _servo_ctrl(self._q, self._qd, self._qdd, self._ffv, self._ffa, self._act, d.ctrl)
+            _servo_ctrl(self._q, self._qd, self._qdd, self._ffv, self._ffa, self._act, self.views.ctrl)
             mujoco.mj_step1(m, d)
-            d.qfrc_applied[:] = 0.0
             if not self.aero.step(self):
                 raise SimulationDiverged(
                     f"aerodynamic loads became non-finite at step time {d.time:.6f} s (wingbeat {self.wingbeat})"
                 )
-            wa = self.loads.wing_array
-            for w in range(wa.shape[0]):
-                b = self.wing_body_ids[w]
-                mujoco.mj_applyFT(m, d, wa[w, 0:3], wa[w, 3:6], d.xpos[b], int(b), d.qfrc_applied)
+            v = self.views
+            wrench_to_qfrc(self.loads.wing_array, v.xpos, v.xmat, v.xaxis, v.xanchor, self.wing_body_ids,
+                           self.wing_joint_ids, self.wing_dof_ids, self.base_body_id, self.base_dof,
+                           v.qfrc_applied)
+            t_before = d.time
             mujoco.mj_step2(m, d)
+            if d.time < t_before:
+                raise SimulationDiverged(
+                    f"MuJoCo found an unstable state and reset itself at time {t_before:.6f} s "
+                    f"(wingbeat {self.wingbeat}, warnings {self.warnings() or 'none'})"
+                )
             if self._free_qadr is not None:
                 qa, da = self._free_qadr, self._free_dadr
                 if self.clamp_body:

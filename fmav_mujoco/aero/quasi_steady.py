@@ -12,8 +12,12 @@ normal; the spanwise velocity component is not modelled):
   ``pi (3/4 - x0) rho U omega_span c^2 dr`` with ``x0`` the pitch-axis position from the leading edge
   and ``omega_span`` the wing's angular velocity about its span;
 * non-circulatory added mass of the 2-D plate, ``-d/dt (m_a V_n n)`` with ``m_a = rho pi c^2 / 4 dr``
-  and ``V_n`` the normal velocity of the mid-chord point (its rate by a backward difference over one
-  step).
+  and ``V_n`` the normal velocity of the mid-chord point. Its rate uses the wing's angular
+  acceleration built from the *prescribed* joint accelerations (the servo references) and the body's
+  acceleration of the previous step. An explicit hand-off of the wing's own acceleration is unstable
+  once the fluid's added mass exceeds the wing's (the Robofly's oil: 17 times); with the prescribed
+  joint accelerations the added-mass load does not feed back into the wing motion at all, and the
+  body's lag is harmless because the body outweighs its air by orders of magnitude (DESIGN 5).
 
 Circulatory forces act at the quarter chord and the added-mass force at mid-chord (thin-aerofoil
 theory). Velocities come from the MuJoCo state of the wing bodies, so the body's translation and
@@ -66,16 +70,65 @@ def _point_velocity(p0, p1, p2, cvel_b, com, wind):
 
 
 @njit(cache=True, fastmath=False)
-def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geom, rho, dt,
-                  prev_vn, first, strip_out, wing_out):
+def wing_accelerations(xpos, xmat, cvel, xaxis, qvel, jnt, dof, qdd_ref, wing_body, base_body, base_dof,
+                       qacc, out):
+    """World angular acceleration (out[w, 0:3]) and hinge acceleration (out[w, 3:6]) of each wing.
+
+    The wing's angular acceleration is the body's (from qacc of the previous step; zero for a fixed
+    base, base_dof < 0) plus that of the gimbal driven at the prescribed joint accelerations qdd_ref
+    (n_wings, 3) with the actual joint rates: alpha = alpha_b + sum_j [a_j qdd_j + w_(j-1) x a_j qd_j],
+    with w_(j-1) the angular velocity of the frame that carries joint axis a_j.
+    """
+    for w in range(wing_body.shape[0]):
+        abx = aby = abz = 0.0
+        ahx = ahy = ahz = 0.0
+        wbx = wby = wbz = 0.0
+        if base_dof >= 0:
+            R = xmat[base_body]
+            wbx, wby, wbz = cvel[base_body, 0], cvel[base_body, 1], cvel[base_body, 2]
+            l0, l1, l2 = qacc[base_dof + 3], qacc[base_dof + 4], qacc[base_dof + 5]
+            abx = R[0] * l0 + R[1] * l1 + R[2] * l2
+            aby = R[3] * l0 + R[4] * l1 + R[5] * l2
+            abz = R[6] * l0 + R[7] * l1 + R[8] * l2
+            rx = xpos[wing_body[w], 0] - xpos[base_body, 0]
+            ry = xpos[wing_body[w], 1] - xpos[base_body, 1]
+            rz = xpos[wing_body[w], 2] - xpos[base_body, 2]
+            cx = wby * rz - wbz * ry
+            cy = wbz * rx - wbx * rz
+            cz = wbx * ry - wby * rx
+            ahx = qacc[base_dof] + aby * rz - abz * ry + wby * cz - wbz * cy
+            ahy = qacc[base_dof + 1] + abz * rx - abx * rz + wbz * cx - wbx * cz
+            ahz = qacc[base_dof + 2] + abx * ry - aby * rx + wbx * cy - wby * cx
+        ox, oy, oz = wbx, wby, wbz
+        for j in range(3):
+            ax, ay, az = xaxis[jnt[w, j], 0], xaxis[jnt[w, j], 1], xaxis[jnt[w, j], 2]
+            rate = qvel[dof[w, j]]
+            qdd = qdd_ref[w, j]
+            abx += ax * qdd + (oy * az - oz * ay) * rate
+            aby += ay * qdd + (oz * ax - ox * az) * rate
+            abz += az * qdd + (ox * ay - oy * ax) * rate
+            ox += ax * rate
+            oy += ay * rate
+            oz += az * rate
+        out[w, 0] = abx
+        out[w, 1] = aby
+        out[w, 2] = abz
+        out[w, 3] = ahx
+        out[w, 4] = ahy
+        out[w, 5] = ahz
+
+
+@njit(cache=True, fastmath=False)
+def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geom, rho, acc,
+                  strip_out, wing_out):
     """Quasi-steady loads of both wings for one step; returns False on a non-finite result.
 
     xpos (nbody, 3), xmat (nbody, 9), cvel (nbody, 6), subtree_com (nbody, 3): MuJoCo state (world);
-    wing_body (2,) body ids; root_body: id whose subtree_com is cvel's reference point;
-    wind (3,) world air velocity, m/s; geom (2, n, GEOM_COLUMNS) strip geometry in the wing frame;
-    rho kg/m^3; dt s; prev_vn (2, n) mid-chord normal velocity of the previous step (updated);
-    first: treat this as the first step (no added-mass rate); strip_out (2, n, STRIP_COLUMNS) and
-    wing_out (2, WING_COLUMNS) are overwritten (world and wing frames, N and N m about the hinge).
+    wing_body (n_wings,) body ids; root_body: id whose subtree_com is cvel's reference point;
+    wind (3,) world air velocity, m/s; geom (n_wings, n, GEOM_COLUMNS) strip geometry in the wing
+    frame; rho kg/m^3; acc (n_wings, 6) wing angular and hinge accelerations from
+    :func:`wing_accelerations` (world); strip_out (n_wings, n, STRIP_COLUMNS) and wing_out
+    (n_wings, WING_COLUMNS) are overwritten (world and wing frames, N and N m about the hinge).
     """
     com = subtree_com[root_body]
     ok = True
@@ -135,9 +188,22 @@ def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geo
             qy = oy + R[3] * mx_ + R[4] * my_ + R[5] * mz_
             qz = oz + R[6] * mx_ + R[7] * my_ + R[8] * mz_
             wx_, wy_, wz_ = _point_velocity(qx, qy, qz, cv, com, wind)
-            vn = R[2] * wx_ + R[5] * wy_ + R[8] * wz_
-            dvn = 0.0 if first else (vn - prev_vn[w, i]) / dt
-            prev_vn[w, i] = vn
+            nx, ny, nz = R[2], R[5], R[8]
+            vn = nx * wx_ + ny * wy_ + nz * wz_
+            # dVn/dt = a . n + v . (omega x n), a = a_hinge + alpha x r + omega x (omega x r)
+            rx, ry, rz = qx - ox, qy - oy, qz - oz
+            al = acc[w]
+            wx, wy, wz = cv[0], cv[1], cv[2]
+            ux = wy * rz - wz * ry
+            uy_ = wz * rx - wx * rz
+            uz_ = wx * ry - wy * rx
+            ax_ = al[3] + al[1] * rz - al[2] * ry + wy * uz_ - wz * uy_
+            ay_ = al[4] + al[2] * rx - al[0] * rz + wz * ux - wx * uz_
+            az_ = al[5] + al[0] * ry - al[1] * rx + wx * uy_ - wy * ux
+            onx = wy * nz - wz * ny
+            ony = wz * nx - wx * nz
+            onz = wx * ny - wy * nx
+            dvn = ax_ * nx + ay_ * ny + az_ * nz + wx_ * onx + wy_ * ony + wz_ * onz
             ma = rho * math.pi * 0.25 * c * c * dr
             amy = ma * vn * om_x
             amz = -ma * dvn
@@ -189,6 +255,15 @@ def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geo
     return ok
 
 
+@njit(cache=True, fastmath=False)
+def qs_step(xpos, xmat, cvel, xaxis, qvel, qacc, subtree_com, jnt, dof, qdd_ref, wing_body, base_body, base_dof,
+            root_body, wind, geom, rho, acc, strip_out, wing_out):
+    """One quasi-steady step: wing accelerations, then strip and wing loads (one numba call)."""
+    wing_accelerations(xpos, xmat, cvel, xaxis, qvel, jnt, dof, qdd_ref, wing_body, base_body, base_dof, qacc, acc)
+    return qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geom, rho, acc,
+                         strip_out, wing_out)
+
+
 def strip_geometry(strips, n_wings: int = 2) -> np.ndarray:
     """Pack a :class:`~fmav_mujoco.planform.Strips` into the kernel's (n_wings, n, GEOM_COLUMNS) array."""
     g = np.zeros((strips.n, GEOM_COLUMNS))
@@ -207,19 +282,16 @@ class QuasiSteadyAero:
     name = "quasi_steady"
 
     def bind(self, sim) -> None:
-        self._geom = strip_geometry(sim.strips)
-        self._prev_vn = np.zeros((2, sim.strips.n))
+        self._geom = strip_geometry(sim.strips, len(sim.sides))
         self._rho = float(sim.vehicle.fluid_density)
-        self._first = True
+        self._acc = np.zeros((len(sim.sides), 6))
 
     def reset(self) -> None:
-        self._prev_vn[:] = 0.0
-        self._first = True
+        pass
 
     def step(self, sim) -> bool:
-        d = sim.data
-        ok = qs_wing_loads(d.xpos, d.xmat, d.cvel, d.subtree_com, sim.wing_body_ids, sim.root_body_id,
-                           sim.wind_world, self._geom, self._rho, sim.dt, self._prev_vn, self._first,
-                           sim.loads.strip_array, sim.loads.wing_array)
-        self._first = False
-        return ok
+        v = sim.views
+        return qs_step(v.xpos, v.xmat, v.cvel, v.xaxis, v.qvel, v.qacc, v.subtree_com, sim.wing_joint_ids,
+                       sim.wing_dof_ids, sim.reference_qdd, sim.wing_body_ids, sim.base_body_id, sim.base_dof,
+                       sim.root_body_id, sim.wind_world, self._geom, self._rho, self._acc,
+                       sim.loads.strip_array, sim.loads.wing_array)

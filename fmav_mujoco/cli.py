@@ -1,0 +1,127 @@
+"""Command line: ``fmav demo`` (trim and hover the default FMAV), ``fmav trim``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["main"]
+
+
+def _print(msg: str) -> None:
+    print(msg, flush=True)
+
+
+def _table(rows: list[tuple[str, str]]) -> str:
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .hover import fly_hover
+    from .vehicles import load
+    from .viz.rerun_log import check_writable
+
+    out = Path(args.out_dir)
+    if not out.is_dir():
+        raise SystemExit(f"fmav demo: output folder {out} does not exist")
+    rrd = None if args.no_record else check_writable(out / "hover.rrd")
+    png = check_writable(out / "hover.png")
+    vehicle = load(args.vehicle)
+    _print(f"fmav demo: {vehicle.name} ({vehicle.path.name}), {args.aero} aerodynamics, {args.duration:g} s of "
+           f"closed-loop hover from a {100 * args.offset:g} cm / {args.tilt:g} deg disturbance")
+    t0 = time.perf_counter()
+    res = fly_hover(vehicle, duration=args.duration, aero=args.aero, offset_m=args.offset, tilt_deg=args.tilt,
+                    log_every=args.log_every, progress=_print)
+    sim, tr = res.sim, res.trim
+    rows = [
+        ("vehicle mass", f"{1e3 * vehicle.total_mass:.2f} g (weight {1e3 * vehicle.weight:.2f} mN)"),
+        ("wing length / span", f"{1e3 * vehicle.planform.length:.0f} mm / {1e3 * _span(sim):.0f} mm"),
+        ("wingbeat frequency", f"{sim.kinematics.frequency:g} Hz"),
+        ("steps per wingbeat", f"{sim.steps_per_wingbeat} (dt = {1e6 * sim.dt:g} us)"),
+        ("strips per wing", f"{sim.strips.n} ({sim.strips.kind})"),
+    ]
+    rows += [(f"trim {k}", f"{math.degrees(v):.2f} deg") for k, v in tr.parameters.items()]
+    rows += [
+        ("trim residual (clamped)", f"Fz/W - 1 = {tr.lift_to_weight - 1:.1e}, |My|/(W R) = {tr.pitch_moment_ratio:.1e}"),
+        ("mean lift / weight (flight)", f"{res.mean_lift_over_weight:.4f}"),
+        ("position error RMS / max", f"{100 * res.rms_deviation:.2f} cm / {100 * res.max_deviation:.2f} cm"),
+        ("largest tilt", f"{math.degrees(res.max_tilt):.2f} deg"),
+        ("wingbeats flown", f"{sim.wingbeat}"),
+        ("wall time (flight)", f"{res.wall_time:.2f} s (total {time.perf_counter() - t0:.2f} s with trim)"),
+        ("wingbeats per wall-second", f"{res.wingbeats_per_second:.1f}"),
+        ("MuJoCo warnings", f"{sim.warnings() or 'none'}"),
+    ]
+    from .viz.plots import plot_hover
+
+    plot_hover(res.log, png, setpoint_world=res.setpoint_world)
+    rows.append(("plot", str(png)))
+    if rrd is not None:
+        from .viz.rerun_log import write_rrd
+
+        hist = np.asarray(res.controller.history)
+        extra = {f"controller/{n}_deg": (hist[:, 0], np.degrees(hist[:, 7 + i]))
+                 for i, n in enumerate(("thrust", "roll", "pitch"))} if len(hist) else {}
+        write_rrd(res.log, rrd, force_scale=1.0, extra_scalars=extra)
+        rows.append(("rerun recording", f"{rrd}  (view: rerun {rrd})"))
+    _print("\nsummary\n" + _table(rows))
+    return 0
+
+
+def _span(sim) -> float:
+    m, d = sim.model, sim.data
+    ys = [abs(d.xpos[b][1] - d.xpos[sim.root_body_id][1]) for b in sim.wing_body_ids]
+    return 2 * (max(ys) + sim.vehicle.planform.length) if len(ys) == 2 else sim.vehicle.planform.length
+
+
+def cmd_trim(args: argparse.Namespace) -> int:
+    from .control.trim import control_derivatives, trim
+
+    res = trim(args.vehicle, aero=args.aero, progress=_print if args.verbose else None)
+    control_derivatives(res, args.vehicle)
+    rows = [(k, f"{math.degrees(v):.3f} deg") for k, v in res.parameters.items()]
+    rows += [("mean force (N)", str(np.round(res.mean_force, 6))),
+             ("mean moment about CoM (N m)", str(np.round(res.mean_moment, 9))),
+             ("lift / weight", f"{res.lift_to_weight:.6f}"), ("evaluations", str(res.evaluations))]
+    _print(_table(rows))
+    _print("control derivatives d(Fz, Mx, My, Mz)/d(thrust, roll, pitch, yaw):\n" + str(res.derivatives))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fmav", description="fmav-mujoco: flapping-wing MAV simulator")
+    sub = p.add_subparsers(dest="command", required=True)
+    d = sub.add_parser("demo", help="trim the default FMAV and fly it closed loop; writes hover.png and hover.rrd")
+    d.add_argument("--vehicle", default="fmav", help="preset name or MJCF path (default fmav)")
+    d.add_argument("--aero", default="quasi_steady", choices=["quasi_steady"], help="aerodynamic tier")
+    d.add_argument("--duration", type=float, default=5.0, help="simulated seconds (default 5)")
+    d.add_argument("--offset", type=float, default=0.01, help="initial position offset, m (default 0.01)")
+    d.add_argument("--tilt", type=float, default=5.0, help="initial tilt, deg (default 5)")
+    d.add_argument("--log-every", type=int, default=4, help="log every k-th physics step (default 4)")
+    d.add_argument("--out-dir", default=".", help="folder for hover.png and hover.rrd (default .)")
+    d.add_argument("--no-record", action="store_true", help="skip the rerun recording")
+    d.set_defaults(func=cmd_demo)
+    t = sub.add_parser("trim", help="hover trim of a vehicle with the body clamped")
+    t.add_argument("--vehicle", default="fmav")
+    t.add_argument("--aero", default="quasi_steady", choices=["quasi_steady"])
+    t.add_argument("-v", "--verbose", action="store_true", help="print every evaluation")
+    t.set_defaults(func=cmd_trim)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, RuntimeError) as exc:
+        print(f"fmav {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
