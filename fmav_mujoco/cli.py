@@ -29,7 +29,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     out = Path(args.out_dir)
     if not out.is_dir():
-        raise SystemExit(f"fmav demo: output folder {out} does not exist")
+        raise ValueError(f"output folder {out} does not exist")
     rrd = None if args.no_record else check_writable(out / "hover.rrd")
     png = check_writable(out / "hover.png")
     vehicle = load(args.vehicle)

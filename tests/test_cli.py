@@ -1,0 +1,49 @@
+"""The CLI: a short demo writes its plot and a readable rerun recording; bad output paths fail first."""
+
+import subprocess
+import sys
+import time
+
+from rerun.chunk import RrdReader
+
+from fmav_mujoco import cli
+
+
+def test_short_demo_writes_plot_and_recording(tmp_path, capsys):
+    rc = cli.main(["demo", "--duration", "0.4", "--out-dir", str(tmp_path), "--log-every", "2"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    for key in ("vehicle mass", "wingbeat frequency", "trim stroke_amplitude", "mean lift / weight",
+                "position error RMS", "steps per wingbeat", "wall time", "wingbeats per wall-second"):
+        assert key in out
+    png = tmp_path / "hover.png"
+    assert png.stat().st_size > 10_000
+    rrd = tmp_path / "hover.rrd"
+    store = RrdReader(str(rrd)).stream().collect()
+    rows = {}
+    for chunk in store.stream().to_chunks():
+        rows[str(chunk.entity_path)] = rows.get(str(chunk.entity_path), 0) + chunk.num_rows
+    for path in ("/world/body", "/world/body/wing_left", "/world/body/wing_right", "/world/forces/wing_left",
+                 "/world/forces/total", "/plots/forces/lift_over_weight", "/plots/position/altitude",
+                 "/world/body/wing_left/outline"):
+        assert path in rows, sorted(rows)
+    # 0.4 s at 200 us per step, every 2nd step, plus the initial sample
+    assert rows["/world/body"] == 0.4 / 2e-4 / 2 + 1
+
+
+def test_unwritable_output_fails_before_simulating(tmp_path, capsys):
+    t0 = time.perf_counter()
+    rc = cli.main(["demo", "--out-dir", str(tmp_path / "nope" / "deeper")])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "output folder" in err and "does not exist" in err
+    (tmp_path / "hover.rrd").mkdir()  # the recording's path is taken by a folder
+    rc = cli.main(["demo", "--out-dir", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "hover.rrd: it is a folder" in err
+    assert time.perf_counter() - t0 < 5.0  # both failed before any trim or flight
+
+
+def test_fmav_entry_point_help():
+    out = subprocess.run([sys.executable, "-m", "fmav_mujoco.cli", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0 and "demo" in out.stdout
