@@ -56,8 +56,10 @@ def test_control_derivatives_have_the_expected_signs(fmav_trim):
     assert d[1, 1] > 0  # larger left amplitude rolls right-side down (positive x moment)
     assert d[2, 2] < 0  # mean stroke forward: lift ahead of the CoM pitches the nose up (negative y)
     assert d[3, 3] != 0
-    # each axis responds mainly to its own channel (row-wise, in the output's units per channel unit)
+    # each axis responds mainly to its own channel, for channel changes of a typical size
+    # (0.1 rad of amplitude or offset, 0.02 of downstroke fraction)
+    scaled = d * np.array([0.1, 0.1, 0.1, 0.02])
     for i in range(4):
-        assert np.abs(np.delete(d[i], i)).max() < 0.1 * abs(d[i, i])
+        assert np.abs(np.delete(scaled[i], i)).max() < 0.1 * abs(scaled[i, i])
     rates = fmav_trim.rate_derivatives
     assert np.all(np.diag(rates) < 0)  # flapping counter-torque damps every rotation
