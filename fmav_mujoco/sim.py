@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from .aero.quasi_steady import (QuasiSteadyAero, STRIP_COLUMNS, S_ALPHA, S_FORCE_WING, S_FORCE_WORLD,
-                                S_POINT_WORLD, S_SPEED, W_FORCE_WING, W_FORCE_WORLD, W_MOMENT_WING,
+                                S_MOMENT_WORLD, S_POINT_WORLD, S_SPEED, W_FORCE_WING, W_FORCE_WORLD, W_MOMENT_WING,
                                 W_MOMENT_WORLD, WING_COLUMNS)
 from .kinematics import Harmonic, Kinematics, I_SPLIT, I_STROKE_AMP, I_STROKE_OFF
 from .vehicles import JOINTS, VehicleSpec, load
@@ -63,6 +63,8 @@ class WingLoads:
         force_wing, moment_wing: the same in the wing frame.
         strip_force_world: (n, 3) per-strip force, N, world frame.
         strip_point_world: (n, 3) quarter-chord point of each strip, m, world frame.
+        strip_moment_world: (n, 3) each strip's moment about the hinge, N m, world frame (its
+            circulatory force acts at the quarter chord, its added-mass force at mid-chord).
         strip_force_wing: (n, 3) per-strip force, N, wing frame.
         strip_alpha: (n,) angle of attack folded into [0, pi/2], rad.
         strip_speed: (n,) in-plane speed of the strip's pitch-axis point, m/s.
@@ -75,6 +77,7 @@ class WingLoads:
         self.moment_wing = wing[W_MOMENT_WING:W_MOMENT_WING + 3]
         self.strip_force_world = strip[:, S_FORCE_WORLD:S_FORCE_WORLD + 3]
         self.strip_point_world = strip[:, S_POINT_WORLD:S_POINT_WORLD + 3]
+        self.strip_moment_world = strip[:, S_MOMENT_WORLD:S_MOMENT_WORLD + 3]
         self.strip_force_wing = strip[:, S_FORCE_WING:S_FORCE_WING + 3]
         self.strip_alpha = strip[:, S_ALPHA]
         self.strip_speed = strip[:, S_SPEED]
@@ -89,6 +92,12 @@ class Loads:
         self.wings = [WingLoads(self.strip_array[i], self.wing_array[i]) for i in range(len(sides))]
         for side, w in zip(sides, self.wings):
             setattr(self, f"wing_{side}", w)
+
+    def strip_moment_wing(self, sim: "Simulator", side: str) -> np.ndarray:
+        """(n, 3) per-strip moments about the hinge in the wing frame, N m (a new array)."""
+        b = sim.wing_body_ids[sim.sides.index(side)]
+        R = sim.data.xmat[b].reshape(3, 3)
+        return getattr(self, f"wing_{side}").strip_moment_world @ R
 
     @property
     def total_force_world(self) -> np.ndarray:

@@ -65,8 +65,12 @@ def test_wrench_injection_matches_mj_applyFT(fmav):
 def test_wing_loads_are_the_sum_of_their_strips(fmav):
     sim = Simulator(fmav)
     sim.step(55)
-    for wing in sim.loads.wings:
+    for side, wing in zip(sim.sides, sim.loads.wings):
         np.testing.assert_allclose(wing.force_world, wing.strip_force_world.sum(axis=0), rtol=1e-12)
+        np.testing.assert_allclose(wing.moment_world, wing.strip_moment_world.sum(axis=0), rtol=1e-12)
+        R = sim.data.xmat[sim.wing_body_ids[sim.sides.index(side)]].reshape(3, 3)
+        np.testing.assert_allclose(wing.force_wing, R.T @ wing.force_world, atol=1e-15)
+        np.testing.assert_allclose(sim.loads.strip_moment_wing(sim, side).sum(axis=0), wing.moment_wing, atol=1e-15)
     assert np.linalg.norm(sim.loads.wing_left.force_world) > 1e-3
 
 

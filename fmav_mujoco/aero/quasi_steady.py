@@ -37,8 +37,8 @@ __all__ = ["dickinson_cl", "dickinson_cd", "qs_wing_loads", "GEOM_COLUMNS", "Qua
 G_AXIS, G_QC, G_MID, G_CHORD, G_WIDTH, G_X0 = 0, 3, 6, 9, 10, 11
 GEOM_COLUMNS = 12
 # columns of the per-strip output array
-S_FORCE_WORLD, S_POINT_WORLD, S_FORCE_WING, S_ALPHA, S_SPEED = 0, 3, 6, 9, 10
-STRIP_COLUMNS = 11
+S_FORCE_WORLD, S_POINT_WORLD, S_FORCE_WING, S_ALPHA, S_SPEED, S_MOMENT_WORLD = 0, 3, 6, 9, 10, 11
+STRIP_COLUMNS = 14
 # columns of the per-wing output array: force and moment about the hinge, world and wing frames
 W_FORCE_WORLD, W_MOMENT_WORLD, W_FORCE_WING, W_MOMENT_WING = 0, 3, 6, 9
 WING_COLUMNS = 12
@@ -56,6 +56,13 @@ def dickinson_cl(alpha: float) -> float:
 def dickinson_cd(alpha: float) -> float:
     """Dickinson et al. 1999 translational drag coefficient; alpha in rad, in [0, pi/2]."""
     return 1.92 - 1.55 * math.cos(2.04 * alpha - 9.82 * _DEG)
+
+
+@njit(cache=True, fastmath=False)
+def _put3(out, k, x, y, z):
+    out[k] = x
+    out[k + 1] = y
+    out[k + 2] = z
 
 
 @njit(cache=True, fastmath=False)
@@ -220,32 +227,26 @@ def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geo
             awz = R[7] * amy + R[8] * amz
             rcx, rcy, rcz = cx - ox, cy - oy, cz - oz
             rmx, rmy, rmz = qx - ox, qy - oy, qz - oz
-            mx_t += rcy * fwz - rcz * fwy + rmy * awz - rmz * awy
-            my_t += rcz * fwx - rcx * fwz + rmz * awx - rmx * awz
-            mz_t += rcx * fwy - rcy * fwx + rmx * awy - rmy * awx
+            smx = rcy * fwz - rcz * fwy + rmy * awz - rmz * awy
+            smy = rcz * fwx - rcx * fwz + rmz * awx - rmx * awz
+            smz = rcx * fwy - rcy * fwx + rmx * awy - rmy * awx
+            mx_t += smx
+            my_t += smy
+            mz_t += smz
             tx, ty, tz = fwx + awx, fwy + awy, fwz + awz
             fx_t += tx
             fy_t += ty
             fz_t += tz
             so = strip_out[w, i]
-            so[S_FORCE_WORLD] = tx
-            so[S_FORCE_WORLD + 1] = ty
-            so[S_FORCE_WORLD + 2] = tz
-            so[S_POINT_WORLD] = cx
-            so[S_POINT_WORLD + 1] = cy
-            so[S_POINT_WORLD + 2] = cz
-            so[S_FORCE_WING] = 0.0
-            so[S_FORCE_WING + 1] = fy + amy
-            so[S_FORCE_WING + 2] = fz + amz
+            _put3(so, S_FORCE_WORLD, tx, ty, tz)
+            _put3(so, S_POINT_WORLD, cx, cy, cz)
+            _put3(so, S_FORCE_WING, 0.0, fy + amy, fz + amz)
+            _put3(so, S_MOMENT_WORLD, smx, smy, smz)
             so[S_ALPHA] = alpha
             so[S_SPEED] = u
         wo = wing_out[w]
-        wo[W_FORCE_WORLD] = fx_t
-        wo[W_FORCE_WORLD + 1] = fy_t
-        wo[W_FORCE_WORLD + 2] = fz_t
-        wo[W_MOMENT_WORLD] = mx_t
-        wo[W_MOMENT_WORLD + 1] = my_t
-        wo[W_MOMENT_WORLD + 2] = mz_t
+        _put3(wo, W_FORCE_WORLD, fx_t, fy_t, fz_t)
+        _put3(wo, W_MOMENT_WORLD, mx_t, my_t, mz_t)
         for k in range(3):
             wo[W_FORCE_WING + k] = R[k] * fx_t + R[3 + k] * fy_t + R[6 + k] * fz_t
             wo[W_MOMENT_WING + k] = R[k] * mx_t + R[3 + k] * my_t + R[6 + k] * mz_t
