@@ -1,0 +1,334 @@
+"""Ansari's 2-D unsteady point-vortex model of one flat-plate section (seed section 3, DESIGN 6.2).
+
+A plate of chord c moves in its 2-D inertial plane (complex coordinate ``z = X + iY``, m) with any
+prescribed motion. Every step one vortex leaves the trailing edge and, when the leading edge sheds,
+one the leading edge, each placed a third of the way from its edge to the previous vortex of that edge
+(the trace of the previous vortex). Their strengths come from the Kutta condition at both edges with
+Kelvin's theorem (the circle-theorem images carry minus the free circulation, so the total is zero
+identically); placement does not depend on the strengths, so the two conditions are a linear 2x2
+system and are solved exactly (Newton is not needed). Free vortices move with the flow (forward
+Euler as in the seed, or Heun's second-order scheme) with a desingularised core. Forces and the
+pitching moment come from Kelvin's method of impulses, split into circulatory (vortex pairs) and
+non-circulatory (added mass) parts.
+
+Beyond the seed: leading-edge shedding gated by the leading-edge suction parameter (Ramesh et al.
+2014); sub-steps when the edges move fast (stroke reversal); Spalart amalgamation of the old wake.
+
+LESP normalisation: ``LESP = -W'(-a) / (4 i U_ref)`` with a **constant** reference speed ``u_ref``
+per section (the free-stream speed of a translating plate, or a section's peak speed in flapping): the
+instantaneous section speed passes through zero at stroke reversal, where an instantaneous
+normalisation would blow up. With ``lev="lesp"`` the leading edge sheds only while |LESP| exceeds
+``lesp_crit``, and then just enough to hold it there; ``lesp_crit = 0`` is Ansari's always-shedding
+model (``lev="kutta"``), and ``lev="none"`` never sheds at the leading edge (attached flow).
+
+Conventions (``reference/aero.md`` 0): leading edge at body x = -c/2, trailing edge at +c/2, chord
+angle ``theta`` of the body x axis (leading to trailing edge) from X, counter-clockwise positive;
+forces are per unit span on the plate in the inertial plane (N/m), moments about mid-chord,
+counter-clockwise positive (N m/m).
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from . import vortex_kernels as vk
+
+__all__ = ["PlateState", "Amalgamation", "VortexSection", "SectionHistory", "SimulationDiverged", "impulsive_start",
+           "pivoting_motion", "hover_2d", "section_motion_from_kinematics"]
+
+try:  # one exception type for the whole package
+    from ..sim import SimulationDiverged
+except ImportError:  # pragma: no cover - sim imports nothing from here; this is only a safety net
+    class SimulationDiverged(RuntimeError):
+        pass
+
+
+@dataclass(frozen=True)
+class PlateState:
+    """Plate state in the section's inertial plane: mid-chord position zc (complex, m), chord angle
+    theta (rad), mid-chord velocity zc_dot (complex, m/s), pitch rate theta_dot (rad/s)."""
+
+    zc: complex
+    theta: float
+    zc_dot: complex
+    theta_dot: float
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.zc.real, self.zc.imag, self.theta, self.zc_dot.real, self.zc_dot.imag, self.theta_dot])
+
+
+Motion = Callable[[float], PlateState]
+
+
+@dataclass(frozen=True)
+class Amalgamation:
+    """Spalart (1988) merging of old wake vortices (aero.md 4).
+
+    limit: merging starts above this many vortices; hard: above this count the oldest vortex merges
+    with its best same-sign partner whatever the criterion (bounds the cost); v0: tolerance of the
+    criterion (dimensionless: circulations in u_ref c, lengths in chords); d0: length offset, chords;
+    window: how many of the next-oldest vortices are candidates.
+    """
+
+    limit: int = 200
+    hard: int = 400
+    v0: float = 1e-3
+    d0: float = 1.0
+    window: int = 20
+
+
+_LEV = {"kutta": vk.LEV_ALWAYS, "lesp": vk.LEV_LESP, "none": vk.LEV_NEVER}
+_SCHEMES = {"euler": vk.SCHEME_EULER, "rk2": vk.SCHEME_RK2}
+
+
+class SectionHistory:
+    """Per-step outputs of a section run (arrays, SI per unit span).
+
+    t: end time of each step, s; t_force: the mid-step time at which force and moment apply.
+    force, force_circ, force_nc: inertial complex force (F_X + i F_Y), N/m; moment, moment_circ,
+    moment_nc: about mid-chord, N m/m; gamma_bound: m^2/s; lesp; n_vortices; substeps;
+    shed_te, shed_le: circulation shed per step, m^2/s; theta: chord angle at the end of each step.
+    """
+
+    def __init__(self, rows: np.ndarray, t: np.ndarray, theta: np.ndarray, dt: float) -> None:
+        self.rows = rows
+        self.t = t
+        self.t_force = t - 0.5 * dt
+        self.theta = theta
+        self.force_circ = rows[:, vk.O_FX_C] + 1j * rows[:, vk.O_FY_C]
+        self.force_nc = rows[:, vk.O_FX_NC] + 1j * rows[:, vk.O_FY_NC]
+        self.force = self.force_circ + self.force_nc
+        self.moment_circ = rows[:, vk.O_M_C]
+        self.moment_nc = rows[:, vk.O_M_NC]
+        self.moment = self.moment_circ + self.moment_nc
+        self.gamma_bound = rows[:, vk.O_GAMMA_B]
+        self.lesp = rows[:, vk.O_LESP]
+        self.n_vortices = rows[:, vk.O_N].astype(int)
+        self.substeps = rows[:, vk.O_SUB].astype(int)
+        self.shed_te = rows[:, vk.O_GAM_TE]
+        self.shed_le = rows[:, vk.O_GAM_LE]
+
+    def body_components(self, which: str = "force") -> tuple[np.ndarray, np.ndarray]:
+        """(tangential, normal) components of a force series in the plate's axes at each step's end."""
+        f = getattr(self, which) * np.exp(-1j * self.theta)
+        return f.real, f.imag
+
+
+class VortexSection:
+    """One 2-D flat-plate section with point-vortex wakes from both edges.
+
+    Args:
+        chord: m, > 0.
+        dt: time step, s, > 0 (sub-steps are added automatically where the edges move fast).
+        rho: fluid density, kg/m^3.
+        lev: "kutta" (both edges always shed, Ansari), "lesp" (leading edge gated by the LESP) or
+            "none" (attached flow at the leading edge).
+        lesp_crit: critical |LESP| for lev="lesp".
+        u_ref: constant reference speed of the LESP normalisation and of the amalgamation criterion, m/s.
+        core: desingularisation core radius as a fraction of the chord (applied in the circle plane
+            to vortices and images alike).
+        eps_z: regularisation of 1/z' in the convection velocity (keeps vortices next to an edge from
+            being catapulted).
+        guard: vortices closer than (1 + guard) a to the circle are pushed out (impulse change booked).
+        scheme: "euler" (the seed's forward Euler) or "rk2" (Heun).
+        substep_tol: most chord lengths an edge may travel in one sub-step; max_substeps: cap.
+        merge: an :class:`Amalgamation`, or None to keep every vortex.
+        vmax_factor: a vortex faster than this times u_ref means divergence.
+        capacity: initial vortex capacity (grows as needed).
+        te_shedding: False turns all shedding off (no wake: pure added-mass potential flow).
+        label: name used in error messages (e.g. the strip).
+    """
+
+    def __init__(self, chord: float, dt: float, *, rho: float = 1.0, lev: str = "kutta", lesp_crit: float = 0.0,
+                 u_ref: float = 1.0, core: float = 0.05, eps_z: float = 0.1, guard: float = 0.05,
+                 scheme: str = "euler", substep_tol: float = 0.05, max_substeps: int = 16,
+                 merge: Amalgamation | None = None, vmax_factor: float = 200.0, capacity: int = 1024,
+                 te_shedding: bool = True, label: str = "section") -> None:
+        for name, value in (("chord", chord), ("dt", dt), ("rho", rho), ("u_ref", u_ref),
+                            ("substep_tol", substep_tol), ("vmax_factor", vmax_factor)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} = {value!r} must be a positive finite number")
+        if not (math.isfinite(core) and core > 0):
+            raise ValueError(f"core = {core!r} must be a positive fraction of the chord")
+        for name, value in (("eps_z", eps_z), ("guard", guard), ("lesp_crit", lesp_crit)):
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} = {value!r} must be a non-negative finite number")
+        if lev not in _LEV:
+            raise ValueError(f"lev = {lev!r}; allowed: {sorted(_LEV)}")
+        if scheme not in _SCHEMES:
+            raise ValueError(f"scheme = {scheme!r}; allowed: {sorted(_SCHEMES)}")
+        if int(max_substeps) < 1:
+            raise ValueError(f"max_substeps = {max_substeps!r} must be >= 1")
+        self.chord, self.dt, self.label = float(chord), float(dt), label
+        self.merge = merge
+        p = np.zeros(vk.N_PARAMS)
+        p[vk.P_CHORD], p[vk.P_RHO], p[vk.P_CORE], p[vk.P_EPS_Z], p[vk.P_GUARD] = chord, rho, core, eps_z, guard
+        p[vk.P_LESP_CRIT], p[vk.P_U_REF], p[vk.P_LEV_MODE], p[vk.P_SCHEME] = lesp_crit, u_ref, _LEV[lev], _SCHEMES[scheme]
+        p[vk.P_SUB_TOL], p[vk.P_SUB_MAX] = substep_tol, int(max_substeps)
+        m = merge or Amalgamation(limit=2**62, hard=2**62)
+        p[vk.P_MERGE_V0], p[vk.P_MERGE_D0] = m.v0, m.d0
+        p[vk.P_MERGE_LIMIT], p[vk.P_MERGE_HARD], p[vk.P_MERGE_WINDOW] = m.limit, max(m.hard, m.limit), m.window
+        p[vk.P_VMAX] = vmax_factor * u_ref
+        p[vk.P_TE_SHED] = 1.0 if te_shedding else 0.0
+        self.params = p
+        self._alloc(int(capacity))
+        self.state = None
+
+    def _alloc(self, capacity: int) -> None:
+        self.z = np.zeros(capacity, dtype=np.complex128)
+        self.gam = np.zeros(capacity)
+        self.edge = np.zeros(capacity, dtype=np.int8)
+        self.work = np.zeros((5, capacity), dtype=np.complex128)
+        self.rbuf = np.zeros((8, 2 * capacity))
+
+    def _grow(self) -> None:
+        n = self.n
+        z, gam, edge = self.z[:n].copy(), self.gam[:n].copy(), self.edge[:n].copy()
+        self._alloc(2 * self.z.size)
+        self.z[:n], self.gam[:n], self.edge[:n] = z, gam, edge
+
+    # ------------------------------------------------------------------------------------------
+    def start(self, state: PlateState, t0: float = 0.0) -> None:
+        """Start from fluid at rest with the plate in ``state`` (an impulsive start if it moves)."""
+        self._kin = _check_state(state, "start state", self.label)
+        self.st = np.zeros(vk.N_STATE)
+        self.st[vk.S_LAST_TE] = -1
+        self.st[vk.S_LAST_LE] = -1
+        self.time = float(t0)
+        self.steps = 0
+
+    @property
+    def n(self) -> int:
+        return int(self.st[vk.S_N])
+
+    def step(self, state: PlateState) -> np.ndarray:
+        """Advance from the current plate state to ``state`` one dt later; returns the output row."""
+        kin1 = _check_state(state, f"plate state at step {self.steps + 1}", self.label)
+        while self.n + 2 * int(self.params[vk.P_SUB_MAX]) + 2 > self.z.size:
+            self._grow()
+        row = np.zeros(vk.N_OUT)
+        vk.section_step(self.params, self.st, self.z, self.gam, self.edge, self._kin, kin1, self.dt, self.work, self.rbuf, row)
+        err = int(row[vk.O_ERR])
+        if err != vk.ERR_NONE:
+            what = {vk.ERR_NONFINITE: "non-finite values", vk.ERR_RUNAWAY: "a runaway vortex velocity",
+                    vk.ERR_CAPACITY: "vortex capacity exhausted", vk.ERR_SINGULAR: "a singular shedding system"}[err]
+            raise SimulationDiverged(f"{self.label}: {what} at step {self.steps + 1} (t = {self.time + self.dt:.6g} s, "
+                                     f"{self.n} vortices)")
+        self._kin = kin1
+        self.time += self.dt
+        self.steps += 1
+        return row
+
+    def run(self, motion: Motion, n_steps: int, t0: float = 0.0) -> SectionHistory:
+        """Start at motion(t0) and take n_steps steps; returns the history."""
+        if int(n_steps) != n_steps or n_steps < 1:
+            raise ValueError(f"n_steps = {n_steps!r} must be a positive integer")
+        self.start(motion(t0), t0)
+        rows = np.zeros((int(n_steps), vk.N_OUT))
+        t = np.zeros(int(n_steps))
+        th = np.zeros(int(n_steps))
+        for i in range(int(n_steps)):
+            ti = t0 + (i + 1) * self.dt
+            s = motion(ti)
+            rows[i] = self.step(s)
+            t[i] = ti
+            th[i] = s.theta
+        return SectionHistory(rows, t, th, self.dt)
+
+    def vortices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Copies of (positions complex m, strengths m^2/s, edge 0 = trailing / 1 = leading)."""
+        n = self.n
+        return self.z[:n].copy(), self.gam[:n].copy(), self.edge[:n].copy()
+
+    def field_velocity(self, points) -> np.ndarray:
+        """Absolute velocity (complex, m/s) at inertial points off the plate, for the current state."""
+        pts = np.ascontiguousarray(np.atleast_1d(np.asarray(points, dtype=np.complex128)))
+        out = np.zeros(pts.size, dtype=np.complex128)
+        k = self._kin
+        vk.field_velocity(pts, self.z, self.gam, self.n, complex(k[0], k[1]), k[2], complex(k[3], k[4]), k[5],
+                          self.chord, out)
+        return out
+
+
+def _check_state(state: PlateState, what: str, label: str) -> np.ndarray:
+    arr = state.as_array()
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{label}: {what} is not finite: {state}")
+    return arr
+
+
+# ----------------------------------------------------------------------------------------------
+# prescribed motions
+# ----------------------------------------------------------------------------------------------
+def pivoting_motion(x: Callable, y: Callable, theta: Callable, chord: float, pivot: float = 0.5) -> Motion:
+    """Motion from pivot-point functions returning (value, rate): x(t), y(t) in m, theta(t) in rad;
+    the pivot lies ``pivot`` of the chord from the leading edge."""
+    arm = (pivot - 0.5) * chord  # body x of the pivot relative to mid-chord
+
+    def motion(t: float) -> PlateState:
+        (px, pxd), (py, pyd), (th, thd) = x(t), y(t), theta(t)
+        rot = cmath.exp(1j * th)
+        zc = complex(px, py) - rot * arm
+        zcd = complex(pxd, pyd) - 1j * thd * rot * arm
+        return PlateState(zc, th, zcd, thd)
+
+    return motion
+
+
+def impulsive_start(speed: float, alpha_deg: float, chord: float = 1.0) -> Motion:
+    """Plate moving leading edge first along -X at ``speed`` from t = 0, angle of attack alpha
+    (lift along +Y, drag along +X)."""
+    th = -math.radians(alpha_deg)
+    return pivoting_motion(lambda t: (-speed * t, -speed), lambda t: (0.0, 0.0), lambda t: (th, 0.0), chord)
+
+
+def hover_2d(amplitude: float, frequency: float, phase: float, chord: float = 1.0, alpha0_deg: float = 90.0,
+             beta_deg: float = 45.0) -> Motion:
+    """Wang, Birch & Dickinson (2004) 2-D hover: x = (A0/2) cos(2 pi f t), chord angle (trailing to
+    leading edge, from +X) alpha = alpha0 + beta sin(2 pi f t + phase), pivot at mid-chord.
+    phase > 0 advanced, 0 symmetric, < 0 delayed rotation."""
+    w = 2 * math.pi * frequency
+    b = math.radians(beta_deg)
+    a0 = math.radians(alpha0_deg)
+    return pivoting_motion(
+        lambda t: (0.5 * amplitude * math.cos(w * t), -0.5 * amplitude * w * math.sin(w * t)),
+        lambda t: (0.0, 0.0),
+        lambda t: (a0 + b * math.sin(w * t + phase) + math.pi, b * w * math.cos(w * t + phase)),
+        chord)
+
+
+def section_motion_from_kinematics(kinematics, radius: float, chord: float, wing: int = 0,
+                                   pitch_axis: float = 0.25) -> Motion:
+    """The 2-D motion of a wing section at ``radius`` (m) from the wing kinematics (stroke-plane
+    frame unwrapped: X = r phi along the stroke arc, Y = r theta along the stroke-plane normal).
+
+    With the joint conventions of :mod:`fmav_mujoco.kinematics` (pitch psi from the vertical, positive
+    tilting the leading edge toward +phi), the chord angle is theta = -pi/2 - psi; the pivot is the
+    pitch axis, ``pitch_axis`` of the chord from the leading edge. Constant frequency from phase 0.
+    """
+    q = np.zeros((2, 3))
+    qd = np.zeros((2, 3))
+    qdd = np.zeros((2, 3))
+
+    def angles(t):
+        kinematics.evaluate(t * kinematics.frequency, q, qd, qdd)
+        return q[wing].copy(), qd[wing].copy()
+
+    def x(t):
+        a, r = angles(t)
+        return radius * a[0], radius * r[0]
+
+    def y(t):
+        a, r = angles(t)
+        return radius * a[1], radius * r[1]
+
+    def theta(t):
+        a, r = angles(t)
+        return -0.5 * math.pi - a[2], -r[2]
+
+    return pivoting_motion(x, y, theta, chord, pivot=pitch_axis)

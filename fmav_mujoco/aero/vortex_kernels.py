@@ -1,0 +1,552 @@
+"""numba kernels of the 2-D point-vortex flat-plate section (Ansari's model, ``reference/aero.md`` 1, 3, 4).
+
+Conventions (aero.md 0): section plane inertial, complex ``z = X + iY``; plate of chord c with mid-chord
+``zc`` and chord angle ``th``; body coordinate ``zh = (z - zc) e^{-i th}`` with the leading edge at
+``zh = -c/2`` and the trailing edge at ``+c/2``; circle plane ``zh = zeta + a^2/zeta``, ``a = c/4``;
+circulation positive counter-clockwise. Every free vortex has its circle-theorem image, so the bound
+circulation is minus the sum of the free ones and Kelvin's theorem holds identically.
+
+A section's free vortices live in flat arrays (``z`` complex positions, ``gam`` strengths, ``edge``
+0 = trailing, 1 = leading; index order = age). Scalars travel in small float arrays (layouts below),
+so one call advances one section through one time step, sub-steps included, without allocating.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+
+import numpy as np
+from numba import njit, prange
+
+# ---- parameter array layout (float64)
+P_CHORD, P_RHO, P_CORE, P_EPS_Z, P_GUARD, P_LESP_CRIT, P_U_REF, P_LEV_MODE, P_SCHEME = 0, 1, 2, 3, 4, 5, 6, 7, 8
+P_SUB_TOL, P_SUB_MAX, P_MERGE_V0, P_MERGE_D0, P_MERGE_LIMIT, P_MERGE_HARD, P_MERGE_WINDOW, P_VMAX = (
+    9, 10, 11, 12, 13, 14, 15, 16)
+P_TE_SHED = 17
+N_PARAMS = 18
+LEV_ALWAYS, LEV_LESP, LEV_NEVER = 0, 1, 2
+SCHEME_EULER, SCHEME_RK2 = 0, 1
+
+# ---- state array layout (float64): impulse of the previous step, last shed indices, counters
+S_P_CIRC_RE, S_P_CIRC_IM, S_P_NC_RE, S_P_NC_IM, S_PI_CIRC, S_PI_NC, S_LAST_TE, S_LAST_LE, S_N, S_STEPS = (
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9)
+S_ART_RE, S_ART_IM, S_ART_PI, S_MERGED, S_GUARDED = 10, 11, 12, 13, 14
+N_STATE = 15
+
+# ---- output array layout (float64), one row per step
+O_FX_C, O_FY_C, O_FX_NC, O_FY_NC, O_M_C, O_M_NC, O_GAMMA_B, O_LESP, O_GAM_TE, O_GAM_LE, O_N, O_SUB, O_ERR = (
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12)
+N_OUT = 13
+ERR_NONE, ERR_NONFINITE, ERR_RUNAWAY, ERR_CAPACITY, ERR_SINGULAR = 0, 1, 2, 3, 4
+
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def to_circle(zh, a):
+    """Circle-plane point of a body-frame point (branch with |zeta| >= a, cut on the plate)."""
+    Z = zh / (2.0 * a)
+    return a * (Z + cmath.sqrt(Z - 1.0) * cmath.sqrt(Z + 1.0))
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def from_circle(zeta, a):
+    return zeta + a * a / zeta
+
+
+@njit(cache=True, fastmath=False)
+def kutta_coefficients(zeta, a):
+    """(A_TE, A_LE): the edge residuals W'(edge)/i per unit circulation of a vortex at zeta (real)."""
+    ate = -(2.0 * (1.0 / (a - zeta)).real - 1.0 / a) / TWO_PI
+    ale = -(2.0 * (1.0 / (-a - zeta)).real + 1.0 / a) / TWO_PI
+    return ate, ale
+
+
+@njit(cache=True, fastmath=False)
+def pair_impulse(zeta, a):
+    """Vortex-pair (vortex + image) impulse factor zeta - a^2/conj(zeta), body axes, per unit rho Gamma."""
+    return zeta - a * a / zeta.conjugate()
+
+
+@njit(cache=True, fastmath=False)
+def pair_angular(zeta, zh, a):
+    """Angular impulse factor of a vortex and its image about mid-chord, per unit rho Gamma."""
+    return -0.5 * (zh.real * zh.real + zh.imag * zh.imag) + a * a + a * a * (a * a / (zeta * zeta)).real
+
+
+@njit(cache=True, fastmath=False)
+def impulses(z, gam, n, zc, rot, a, rho, vn, om, c):
+    """(P_circ, P_nc, Pi_circ, Pi_nc): fluid impulse (inertial, complex) and angular impulse (about mid-chord)."""
+    pc = 0.0 + 0.0j
+    pic = 0.0
+    conj_rot = rot.conjugate()
+    for k in range(n):
+        zh = (z[k] - zc) * conj_rot
+        zeta = to_circle(zh, a)
+        pc += gam[k] * pair_impulse(zeta, a)
+        pic += gam[k] * pair_angular(zeta, zh, a)
+    pc = -1j * rho * rot * pc
+    ma = rho * math.pi * c * c / 4.0
+    pnc = 1j * rot * ma * vn
+    pinc = rho * math.pi / 8.0 * (c / 2.0) ** 4 * om
+    return pc, pnc, rho * pic, pinc
+
+
+PAIR_BLOCK = 256
+PARALLEL_MIN_TARGETS = 512
+
+
+def _pair_sums(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y):
+    """out_x + i out_y = sum_k sg_k conj(t_j - s_k) / (|t_j - s_k|^2 + d2_j) for every target j.
+
+    The O(N^2) core of the convection step. Targets go in blocks; within a block the sources are the
+    middle loop and the block's targets the innermost, so every target keeps its own accumulator and
+    the inner loop vectorises (one packed division per lane group) without reassociating any sum (no
+    fastmath). The block's targets and accumulators are copied into arrays local to the block, which
+    is what lets LLVM prove they do not alias the inputs. A target that is also a source adds
+    exactly zero to itself (d2 > 0).
+    """
+    nb = (n_t + PAIR_BLOCK - 1) // PAIR_BLOCK
+    for b in prange(nb):
+        j0 = b * PAIR_BLOCK
+        m = min(n_t, j0 + PAIR_BLOCK) - j0
+        lx = np.empty(PAIR_BLOCK)
+        ly = np.empty(PAIR_BLOCK)
+        ld = np.empty(PAIR_BLOCK)
+        ax = np.zeros(PAIR_BLOCK)
+        ay = np.zeros(PAIR_BLOCK)
+        for j in range(m):
+            lx[j] = tx[j0 + j]
+            ly[j] = ty[j0 + j]
+            ld[j] = d2[j0 + j]
+        for k in range(n_s):
+            xk = sx[k]
+            yk = sy[k]
+            gk = sg[k]
+            for j in range(m):
+                dx = lx[j] - xk
+                dy = ly[j] - yk
+                f = gk / (dx * dx + dy * dy + ld[j])
+                ax[j] += f * dx
+                ay[j] -= f * dy
+        for j in range(m):
+            out_x[j0 + j] = ax[j]
+            out_y[j0 + j] = ay[j]
+
+
+#: the pair kernel on all cores (large sections) and on one (small sections, or inside a loop that
+#: is already parallel over strips)
+pair_sums = njit(cache=True, fastmath=False, parallel=True)(_pair_sums)
+pair_sums_serial = njit(cache=True, fastmath=False)(_pair_sums)
+
+
+@njit(cache=True, fastmath=False)
+def induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, vel, zeta, img, rbuf):
+    """Inertial velocity (complex) of every free vortex: plate motion, all other vortices, all images.
+
+    Desingularised in the circle plane (vortices and images alike, core delta mapped by 1/|z'| at the
+    target), with the Routh correction for the map and a regularised 1/z'. zeta, img: complex scratch
+    (>= n); rbuf: float scratch (8, >= 2n).
+    """
+    conj_rot = rot.conjugate()
+    a2 = a * a
+    tx, ty, d2, sx, sy, sg, ox, oy = rbuf[0], rbuf[1], rbuf[2], rbuf[3], rbuf[4], rbuf[5], rbuf[6], rbuf[7]
+    for k in range(n):
+        zk = to_circle((z[k] - zc) * conj_rot, a)
+        zeta[k] = zk
+        img[k] = a2 / zk.conjugate()
+        zp = 1.0 - a2 / (zk * zk)
+        dz = delta / max(abs(zp), 1e-12)
+        tx[k] = zk.real
+        ty[k] = zk.imag
+        d2[k] = dz * dz
+        sx[k] = zk.real
+        sy[k] = zk.imag
+        sg[k] = gam[k]
+        sx[n + k] = img[k].real
+        sy[n + k] = img[k].imag
+        sg[n + k] = -gam[k]
+    if n >= PARALLEL_MIN_TARGETS:
+        pair_sums(tx, ty, d2, sx, sy, sg, n, 2 * n, ox, oy)
+    else:
+        pair_sums_serial(tx, ty, d2, sx, sy, sg, n, 2 * n, ox, oy)
+    for j in range(n):
+        zj = zeta[j]
+        zp = 1.0 - a2 / (zj * zj)
+        w = complex(ox[j], oy[j]) / (TWO_PI * 1j)
+        w += 2j * a2 * vn / (zj * zj) + 2j * om * a2 * a2 / (zj * zj * zj)
+        zpp = 2.0 * a2 / (zj * zj * zj)
+        reg = zp.conjugate() / (abs(zp) ** 2 + eps_z * eps_z)
+        w -= gam[j] / (2.0 * TWO_PI * 1j) * zpp * reg
+        ub = w * reg
+        vel[j] = rot * ub.conjugate()
+
+
+@njit(cache=True, fastmath=False)
+def _remove(z, gam, edge, n, i):
+    for k in range(i, n - 1):
+        z[k] = z[k + 1]
+        gam[k] = gam[k + 1]
+        edge[k] = edge[k + 1]
+    return n - 1
+
+
+@njit(cache=True, fastmath=False)
+def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm):
+    """Spalart (1988) amalgamation of the oldest vortices; returns the new count.
+
+    The oldest vortex merges into the same-sign vortex among the next ``window`` that minimises
+    |G_j G_k|/|G_j + G_k| |z_j - z_k| / ((D0 + d_j)^1.5 (D0 + d_k)^1.5) (d: distance from the plate,
+    all in chords, G in U_ref c), if that is below V0 -- or unconditionally above the hard cap.
+    Circulation and sum G z are conserved; the change of the pair impulse is booked as artificial.
+    """
+    limit = int(prm[P_MERGE_LIMIT])
+    hard = int(prm[P_MERGE_HARD])
+    window = int(prm[P_MERGE_WINDOW])
+    v0 = prm[P_MERGE_V0]
+    d0 = prm[P_MERGE_D0]
+    uref = prm[P_U_REF]
+    rho = prm[P_RHO]
+    conj_rot = rot.conjugate()
+    merges = 0
+    while n > limit and merges < 8:
+        i = 0
+        best = -1
+        best_m = 1e300
+        di = max(abs(z[i] - zc) / c - 0.5, 0.0)
+        protect = n - 4  # the newest vortices of each edge are never merged
+        for k in range(1, min(n, 1 + window)):
+            if k >= protect or gam[k] * gam[i] <= 0.0:
+                continue
+            dk = max(abs(z[k] - zc) / c - 0.5, 0.0)
+            gs = abs(gam[i] * gam[k]) / abs(gam[i] + gam[k]) / (uref * c)
+            metric = gs * abs(z[i] - z[k]) / c / ((d0 + di) ** 1.5 * (d0 + dk) ** 1.5)
+            if metric < best_m:
+                best_m = metric
+                best = k
+        if best < 0 or (best_m > v0 and n <= hard):
+            break
+        k = best
+        zi_h = (z[i] - zc) * conj_rot
+        zk_h = (z[k] - zc) * conj_rot
+        zi_c = to_circle(zi_h, a)
+        zk_c = to_circle(zk_h, a)
+        before = gam[i] * pair_impulse(zi_c, a) + gam[k] * pair_impulse(zk_c, a)
+        before_pi = gam[i] * pair_angular(zi_c, zi_h, a) + gam[k] * pair_angular(zk_c, zk_h, a)
+        g = gam[i] + gam[k]
+        znew = (gam[i] * z[i] + gam[k] * z[k]) / g
+        zn_h = (znew - zc) * conj_rot
+        zn_c = to_circle(zn_h, a)
+        after = g * pair_impulse(zn_c, a)
+        after_pi = g * pair_angular(zn_c, zn_h, a)
+        jump = -1j * rho * rot * (after - before)
+        st[S_ART_RE] += jump.real
+        st[S_ART_IM] += jump.imag
+        st[S_ART_PI] += rho * (after_pi - before_pi)
+        z[k] = znew
+        gam[k] = g
+        n = _remove(z, gam, edge, n, i)
+        if st[S_LAST_TE] > 0:
+            st[S_LAST_TE] -= 1
+        if st[S_LAST_LE] > 0:
+            st[S_LAST_LE] -= 1
+        st[S_MERGED] += 1
+        merges += 1
+    return n
+
+
+@njit(cache=True, fastmath=False)
+def _guard(z, gam, n, st, zc, rot, a, rho, guard, skip_te, skip_le):
+    """Push vortices that came within (1 + guard) a of the circle back out; book the impulse change."""
+    conj_rot = rot.conjugate()
+    rmin = (1.0 + guard) * a
+    for k in range(n):
+        if k == skip_te or k == skip_le:
+            continue
+        zh = (z[k] - zc) * conj_rot
+        zeta = to_circle(zh, a)
+        r = abs(zeta)
+        if r < rmin:
+            zeta_new = zeta * (rmin / max(r, 1e-300))
+            zh_new = from_circle(zeta_new, a)
+            jump = -1j * rho * rot * gam[k] * (pair_impulse(zeta_new, a) - pair_impulse(zeta, a))
+            st[S_ART_RE] += jump.real
+            st[S_ART_IM] += jump.imag
+            st[S_ART_PI] += rho * gam[k] * (pair_angular(zeta_new, zh_new, a) - pair_angular(zeta, zh, a))
+            z[k] = zc + rot * zh_new
+            st[S_GUARDED] += 1
+
+
+@njit(cache=True, fastmath=False)
+def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row):
+    """Place and solve the nascent vortices at the current plate state; returns the new count (or -1).
+
+    With trailing-edge shedding off (pure potential flow, no wake) nothing is shed at all."""
+    c = prm[P_CHORD]
+    a = 0.25 * c
+    rot = cmath.exp(1j * th)
+    conj_rot = rot.conjugate()
+    vb = zcd * conj_rot
+    vn = vb.imag
+    om = thd
+    mode = int(prm[P_LEV_MODE])
+    uref = prm[P_U_REF]
+    # residuals from the body motion and the existing vortices
+    r_te = 2.0 * (vn + om * a)
+    r_le = 2.0 * (vn - om * a)
+    for k in range(n):
+        zeta = to_circle((z[k] - zc) * conj_rot, a)
+        ate, ale = kutta_coefficients(zeta, a)
+        r_te += ate * gam[k]
+        r_le += ale * gam[k]
+    if prm[P_TE_SHED] == 0.0:
+        out_row[O_LESP] = -r_le / (4.0 * uref)
+        return n
+    # nascent positions: a third of the way from the edge to the previous vortex of that edge
+    z_te = zc + rot * (0.5 * c)
+    z_le = zc - rot * (0.5 * c)
+    v_te = zcd + 1j * om * rot * (0.5 * c)
+    v_le = zcd - 1j * om * rot * (0.5 * c)
+    last_te = int(st[S_LAST_TE])
+    last_le = int(st[S_LAST_LE])
+    if last_te >= 0:
+        p_te = z_te + (z[last_te] - z_te) / 3.0
+    else:
+        step = 0.5 * dt * abs(v_te)
+        if step > 0.01 * c:
+            p_te = z_te - 0.5 * dt * v_te
+        else:
+            p_te = z_te + rot * (0.01 * c)
+    zeta_te = to_circle((p_te - zc) * conj_rot, a)
+    if abs(zeta_te) < 1.01 * a:
+        zeta_te *= 1.01 * a / abs(zeta_te)
+        p_te = zc + rot * from_circle(zeta_te, a)
+    ate_t, ale_t = kutta_coefficients(zeta_te, a)
+    g_te = -r_te / ate_t
+    lesp = -(r_le + ale_t * g_te) / (4.0 * uref)
+    shed_le = mode == LEV_ALWAYS or (mode == LEV_LESP and abs(lesp) > prm[P_LESP_CRIT])
+    g_le = 0.0
+    if shed_le:
+        if last_le >= 0:
+            p_le = z_le + (z[last_le] - z_le) / 3.0
+        else:
+            s = 1.0 if lesp >= 0.0 else -1.0
+            eps = max(0.5 * dt * abs(v_le), 0.01 * c)
+            p_le = z_le + rot * eps * (1.0 + 1j * s) / math.sqrt(2.0)
+        zeta_le = to_circle((p_le - zc) * conj_rot, a)
+        if abs(zeta_le) < 1.01 * a:
+            zeta_le *= 1.01 * a / abs(zeta_le)
+            p_le = zc + rot * from_circle(zeta_le, a)
+        ate_l, ale_l = kutta_coefficients(zeta_le, a)
+        target = 0.0
+        if mode == LEV_LESP:
+            target = -4.0 * uref * prm[P_LESP_CRIT] * (1.0 if lesp >= 0.0 else -1.0)
+        # [ale_l ale_t] [g_le]   [target - r_le]
+        # [ate_l ate_t] [g_te] = [       - r_te]
+        det = ale_l * ate_t - ale_t * ate_l
+        if abs(det) < 1e-14 * (abs(ale_l * ate_t) + abs(ale_t * ate_l)):
+            out_row[O_ERR] = ERR_SINGULAR
+            return -1
+        b1 = target - r_le
+        b2 = -r_te
+        g_le = (b1 * ate_t - ale_t * b2) / det
+        g_te = (ale_l * b2 - ate_l * b1) / det
+        lesp = -(r_le + ale_t * g_te + ale_l * g_le) / (4.0 * uref)
+    z[n] = p_te
+    gam[n] = g_te
+    edge[n] = 0
+    st[S_LAST_TE] = n
+    n += 1
+    if shed_le:
+        z[n] = p_le
+        gam[n] = g_le
+        edge[n] = 1
+        st[S_LAST_LE] = n
+        n += 1
+    else:
+        st[S_LAST_LE] = -1  # the leading-edge sheet stops; a new one starts when shedding resumes
+    out_row[O_LESP] = lesp
+    out_row[O_GAM_TE] += g_te
+    out_row[O_GAM_LE] += g_le
+    return n
+
+
+@njit(cache=True, fastmath=False)
+def _crossing_reflect(z_old, z, gam, n, zc0, rot0, zc1, rot1, c, a, rho, st):
+    """A vortex whose step crossed the plate goes back to the side it came from (mirrored in the
+    chord line); returns the artificial (impulse, angular impulse) change of the moves."""
+    half = 0.5 * c
+    jump = 0.0 + 0.0j
+    jump_pi = 0.0
+    for k in range(n):
+        h0 = (z_old[k] - zc0) * rot0.conjugate()
+        h1 = (z[k] - zc1) * rot1.conjugate()
+        if h0.imag * h1.imag < 0.0:
+            t = h0.imag / (h0.imag - h1.imag)
+            xc = h0.real + t * (h1.real - h0.real)
+            if -half <= xc <= half:
+                h_new = complex(h1.real, -h1.imag)
+                za = to_circle(h1, a)
+                zb = to_circle(h_new, a)
+                jump += -1j * rho * rot1 * gam[k] * (pair_impulse(zb, a) - pair_impulse(za, a))
+                jump_pi += rho * gam[k] * (pair_angular(zb, h_new, a) - pair_angular(za, h1, a))
+                z[k] = zc1 + rot1 * h_new
+                st[S_GUARDED] += 1
+    return jump, jump_pi
+
+
+@njit(cache=True, fastmath=False)
+def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, out_row):
+    """Advance one section by one step of dt from plate state kin0 (at t) to kin1 (at t + dt).
+
+    kin = [Re zc, Im zc, th, Re zcdot, Im zcdot, thdot] (m, rad, m/s, rad/s). Sub-steps: the plate's
+    states are interpolated linearly; their number keeps every edge's travel per sub-step below
+    ``sub_tol`` chords (at most ``sub_max``). Each sub-step sheds at the edges, books the impulse,
+    then convects all free vortices (forward Euler, or Heun's RK2). Writes forces (inertial, per unit
+    span), moments about mid-chord (CCW), bound circulation, LESP and diagnostics into out_row.
+    work: complex scratch of shape (5, capacity); rbuf: float scratch of shape (8, 2 capacity).
+    """
+    vel, z_old, vel2, zeta_s, img_s = work[0], work[1], work[2], work[3], work[4]
+    for k in range(N_OUT):
+        out_row[k] = 0.0
+    c = prm[P_CHORD]
+    a = 0.25 * c
+    rho = prm[P_RHO]
+    delta = prm[P_CORE] * c
+    eps_z = prm[P_EPS_Z]
+    n = int(st[S_N])
+    cap = z.shape[0]
+    # sub-steps from the fastest edge speed over the step
+    vmax_edge = 0.0
+    for kin in (kin0, kin1):
+        sp = abs(complex(kin[3], kin[4])) + abs(kin[5]) * 0.5 * c
+        vmax_edge = max(vmax_edge, sp)
+    m = 1
+    if vmax_edge * dt > prm[P_SUB_TOL] * c:
+        m = int(math.ceil(vmax_edge * dt / (prm[P_SUB_TOL] * c)))
+    m = min(max(m, 1), int(prm[P_SUB_MAX]))
+    h = dt / m
+    art = 0.0 + 0.0j
+    art_pi = 0.0
+    p_c0 = complex(st[S_P_CIRC_RE], st[S_P_CIRC_IM])
+    p_nc0 = complex(st[S_P_NC_RE], st[S_P_NC_IM])
+    pi_c0 = st[S_PI_CIRC]
+    pi_nc0 = st[S_PI_NC]
+    pc = p_c0
+    pnc = p_nc0
+    pic = pi_c0
+    pinc = pi_nc0
+    m_c = 0.0
+    m_nc = 0.0
+    vmax = prm[P_VMAX]
+    for sub in range(m):
+        f0 = sub / m
+        f1 = (sub + 1.0) / m
+        zc = complex(kin0[0] + f0 * (kin1[0] - kin0[0]), kin0[1] + f0 * (kin1[1] - kin0[1]))
+        th = kin0[2] + f0 * (kin1[2] - kin0[2])
+        zcd = complex(kin0[3] + f0 * (kin1[3] - kin0[3]), kin0[4] + f0 * (kin1[4] - kin0[4]))
+        thd = kin0[5] + f0 * (kin1[5] - kin0[5])
+        rot = cmath.exp(1j * th)
+        if n + 2 > cap:
+            out_row[O_ERR] = ERR_CAPACITY
+            st[S_N] = n
+            return
+        st[S_ART_RE] = 0.0
+        st[S_ART_IM] = 0.0
+        st[S_ART_PI] = 0.0
+        _guard(z, gam, n, st, zc, rot, a, rho, prm[P_GUARD], int(st[S_LAST_TE]), int(st[S_LAST_LE]))
+        n_new = _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, h, out_row)
+        if n_new < 0:
+            st[S_N] = n
+            return
+        n = n_new
+        if n > int(prm[P_MERGE_LIMIT]):
+            n = _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm)
+        art += complex(st[S_ART_RE], st[S_ART_IM])
+        art_pi += st[S_ART_PI]
+        vb = zcd * rot.conjugate()
+        pc_new, pnc_new, pic_new, pinc_new = impulses(z, gam, n, zc, rot, a, rho, vb.imag, thd, c)
+        # moment about the moving mid-chord: -dPi/dt - Im(conj(zcdot) P), P at mid-sub-step
+        m_c += -(pic_new - pic) - h * (zcd.conjugate() * 0.5 * (pc_new + pc)).imag
+        m_nc += -(pinc_new - pinc) - h * (zcd.conjugate() * 0.5 * (pnc_new + pnc)).imag
+        m_c += st[S_ART_PI]
+        pc, pnc, pic, pinc = pc_new, pnc_new, pic_new, pinc_new
+        # convect to the end of the sub-step
+        zc1 = complex(kin0[0] + f1 * (kin1[0] - kin0[0]), kin0[1] + f1 * (kin1[1] - kin0[1]))
+        th1 = kin0[2] + f1 * (kin1[2] - kin0[2])
+        zcd1 = complex(kin0[3] + f1 * (kin1[3] - kin0[3]), kin0[4] + f1 * (kin1[4] - kin0[4]))
+        thd1 = kin0[5] + f1 * (kin1[5] - kin0[5])
+        rot1 = cmath.exp(1j * th1)
+        for k in range(n):
+            z_old[k] = z[k]
+        induced_velocities(z, gam, n, zc, rot, a, vb.imag, thd, delta, eps_z, vel, zeta_s, img_s, rbuf)
+        if int(prm[P_SCHEME]) == SCHEME_RK2:
+            for k in range(n):
+                z[k] = z_old[k] + h * vel[k]
+            vb1 = zcd1 * rot1.conjugate()
+            induced_velocities(z, gam, n, zc1, rot1, a, vb1.imag, thd1, delta, eps_z, vel2, zeta_s, img_s, rbuf)
+            for k in range(n):
+                z[k] = z_old[k] + 0.5 * h * (vel[k] + vel2[k])
+                vel[k] = 0.5 * (vel[k] + vel2[k])
+        else:
+            for k in range(n):
+                z[k] = z_old[k] + h * vel[k]
+        for k in range(n):
+            sp = abs(vel[k])
+            if not (sp == sp) or not (z[k].real == z[k].real):
+                out_row[O_ERR] = ERR_NONFINITE
+                st[S_N] = n
+                return
+            if sp > vmax:
+                out_row[O_ERR] = ERR_RUNAWAY
+                st[S_N] = n
+                return
+        # a vortex that jumped across the plate goes back to its side; book the impulse change
+        jump, jump_pi = _crossing_reflect(z_old, z, gam, n, zc, rot, zc1, rot1, c, a, rho, st)
+        art += jump
+        art_pi += jump_pi
+        m_c += jump_pi
+    # impulse at the end of the step is that after the last shedding (aero.md 1.6): force over the step
+    f_c = -(pc - p_c0 - art) / dt
+    f_nc = -(pnc - p_nc0) / dt
+    out_row[O_FX_C] = f_c.real
+    out_row[O_FY_C] = f_c.imag
+    out_row[O_FX_NC] = f_nc.real
+    out_row[O_FY_NC] = f_nc.imag
+    out_row[O_M_C] = m_c / dt
+    out_row[O_M_NC] = m_nc / dt
+    gb = 0.0
+    for k in range(n):
+        gb -= gam[k]
+    out_row[O_GAMMA_B] = gb
+    out_row[O_N] = n
+    out_row[O_SUB] = m
+    st[S_P_CIRC_RE] = pc.real
+    st[S_P_CIRC_IM] = pc.imag
+    st[S_P_NC_RE] = pnc.real
+    st[S_P_NC_IM] = pnc.imag
+    st[S_PI_CIRC] = pic
+    st[S_PI_NC] = pinc
+    st[S_N] = n
+    st[S_STEPS] += 1
+    if not (math.isfinite(f_c.real) and math.isfinite(f_c.imag) and math.isfinite(m_c)):
+        out_row[O_ERR] = ERR_NONFINITE
+
+
+@njit(cache=True, fastmath=False)
+def field_velocity(points, z, gam, n, zc, th, zcd, thd, c, out):
+    """Absolute inertial velocity (complex) at field points (off the plate), point vortices unsmoothed."""
+    a = 0.25 * c
+    rot = cmath.exp(1j * th)
+    conj_rot = rot.conjugate()
+    vn = (zcd * conj_rot).imag
+    a2 = a * a
+    for p in range(points.shape[0]):
+        zeta = to_circle((points[p] - zc) * conj_rot, a)
+        w = 2j * a2 * vn / (zeta * zeta) + 2j * thd * a2 * a2 / (zeta * zeta * zeta)
+        for k in range(n):
+            zk = to_circle((z[k] - zc) * conj_rot, a)
+            w += gam[k] / (TWO_PI * 1j) * (1.0 / (zeta - zk) - 1.0 / (zeta - a2 / zk.conjugate()))
+        ub = w / (1.0 - a2 / (zeta * zeta))
+        out[p] = rot * ub.conjugate()
