@@ -194,13 +194,18 @@ class VortexSection:
 
     # ------------------------------------------------------------------------------------------
     def start(self, state: PlateState, t0: float = 0.0) -> None:
-        """Start from fluid at rest with the plate in ``state`` (an impulsive start if it moves)."""
+        """Start from fluid at rest with the plate in ``state`` (an impulsive start if it moves): the
+        first vortices are shed at t0. The delta-function force of an impulsive start is not reported."""
         self._kin = _check_state(state, "start state", self.label)
         self.st = np.zeros(vk.N_STATE)
         self.st[vk.S_LAST_TE] = -1
         self.st[vk.S_LAST_LE] = -1
         self.time = float(t0)
         self.steps = 0
+        row = np.zeros(vk.N_OUT)
+        vk.section_start(self.params, self.st, self.z, self.gam, self.edge, self._kin, self.dt, row)
+        if row[vk.O_ERR] != vk.ERR_NONE:
+            raise SimulationDiverged(f"{self.label}: a singular shedding system at the start")
 
     @property
     def n(self) -> int:

@@ -279,6 +279,15 @@ def _guard(z, gam, n, st, zc, rot, a, rho, guard, skip_te, skip_le):
 
 
 @njit(cache=True, fastmath=False)
+def _ahead(offset, v_edge, dt, c):
+    """True when a sheet's last vortex lies ahead of its moving edge (the fluid leaves an edge
+    behind it): continuing the sheet toward it would put the nascent vortex on the plate's far side."""
+    if abs(v_edge) * dt < 0.002 * c:
+        return False  # the edge hardly moves (stroke reversal): no direction to judge by
+    return (offset.real * v_edge.real + offset.imag * v_edge.imag) > 0.0
+
+
+@njit(cache=True, fastmath=False)
 def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row):
     """Place and solve the nascent vortices at the current plate state; returns the new count (or -1).
 
@@ -310,6 +319,14 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row):
     v_le = zcd - 1j * om * rot * (0.5 * c)
     last_te = int(st[S_LAST_TE])
     last_le = int(st[S_LAST_LE])
+    # a sheet whose last vortex was carried far from its edge (or catapulted) restarts: placing the
+    # nascent vortex a third of the way to it would shed it far from the edge
+    d_max_te = max(3.0 * abs(v_te) * dt, 0.05 * c)
+    d_max_le = max(3.0 * abs(v_le) * dt, 0.05 * c)
+    if last_te >= 0 and (abs(z[last_te] - z_te) > d_max_te or _ahead(z[last_te] - z_te, v_te, dt, c)):
+        last_te = -1
+    if last_le >= 0 and (abs(z[last_le] - z_le) > d_max_le or _ahead(z[last_le] - z_le, v_le, dt, c)):
+        last_le = -1
     if last_te >= 0:
         p_te = z_te + (z[last_te] - z_te) / 3.0
     else:
@@ -397,15 +414,68 @@ def _crossing_reflect(z_old, z, gam, n, zc0, rot0, zc1, rot1, c, a, rho, st):
 
 
 @njit(cache=True, fastmath=False)
+def _plate_at(kin0, kin1, f):
+    """Plate state a fraction f of the way from kin0 to kin1 (linear): zc, th, zcd, thd, rot."""
+    zc = complex(kin0[0] + f * (kin1[0] - kin0[0]), kin0[1] + f * (kin1[1] - kin0[1]))
+    th = kin0[2] + f * (kin1[2] - kin0[2])
+    zcd = complex(kin0[3] + f * (kin1[3] - kin0[3]), kin0[4] + f * (kin1[4] - kin0[4]))
+    thd = kin0[5] + f * (kin1[5] - kin0[5])
+    return zc, th, zcd, thd, cmath.exp(1j * th)
+
+
+@njit(cache=True, fastmath=False)
+def _shed_at(prm, st, z, gam, edge, n, zc, th, zcd, thd, rot, h, out_row):
+    """Guard, shed and merge at one plate state; returns (n, P_circ, P_nc, Pi_circ, Pi_nc, artificial
+    impulse, artificial angular impulse), n < 0 on failure."""
+    c = prm[P_CHORD]
+    a = 0.25 * c
+    rho = prm[P_RHO]
+    st[S_ART_RE] = 0.0
+    st[S_ART_IM] = 0.0
+    st[S_ART_PI] = 0.0
+    _guard(z, gam, n, st, zc, rot, a, rho, prm[P_GUARD], int(st[S_LAST_TE]), int(st[S_LAST_LE]))
+    n = _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, h, out_row)
+    if n < 0:
+        return n, 0j, 0j, 0.0, 0.0, 0j, 0.0
+    if n > int(prm[P_MERGE_LIMIT]):
+        n = _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm)
+    vb = zcd * rot.conjugate()
+    pc, pnc, pic, pinc = impulses(z, gam, n, zc, rot, a, rho, vb.imag, thd, c)
+    return n, pc, pnc, pic, pinc, complex(st[S_ART_RE], st[S_ART_IM]), st[S_ART_PI]
+
+
+@njit(cache=True, fastmath=False)
+def section_start(prm, st, z, gam, edge, kin0, dt, out_row):
+    """Fluid at rest, plate at kin0: shed the first vortices (Kutta at t0) and record the impulse.
+
+    The impulse jump from rest (the delta-function force of an impulsive start) is not reported."""
+    for k in range(N_OUT):
+        out_row[k] = 0.0
+    zc, th, zcd, thd, rot = _plate_at(kin0, kin0, 0.0)
+    n, pc, pnc, pic, pinc, art, art_pi = _shed_at(prm, st, z, gam, edge, 0, zc, th, zcd, thd, rot, dt, out_row)
+    if n < 0:
+        return
+    st[S_P_CIRC_RE] = pc.real
+    st[S_P_CIRC_IM] = pc.imag
+    st[S_P_NC_RE] = pnc.real
+    st[S_P_NC_IM] = pnc.imag
+    st[S_PI_CIRC] = pic
+    st[S_PI_NC] = pinc
+    st[S_N] = n
+
+
+@njit(cache=True, fastmath=False)
 def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, out_row):
     """Advance one section by one step of dt from plate state kin0 (at t) to kin1 (at t + dt).
 
     kin = [Re zc, Im zc, th, Re zcdot, Im zcdot, thdot] (m, rad, m/s, rad/s). Sub-steps: the plate's
     states are interpolated linearly; their number keeps every edge's travel per sub-step below
-    ``sub_tol`` chords (at most ``sub_max``). Each sub-step sheds at the edges, books the impulse,
-    then convects all free vortices (forward Euler, or Heun's RK2). Writes forces (inertial, per unit
-    span), moments about mid-chord (CCW), bound circulation, LESP and diagnostics into out_row.
-    work: complex scratch of shape (5, capacity); rbuf: float scratch of shape (8, 2 capacity).
+    ``sub_tol`` chords (at most ``sub_max``). Each sub-step convects all free vortices with the plate
+    state at its start (forward Euler, or Heun's RK2 with the end state too), then sheds at the
+    edges with the Kutta conditions at its end state and books the fluid impulse there, so the
+    reported force is -(P(t + dt) - P(t) - artificial jumps) / dt at t + dt/2. Writes forces
+    (inertial, per unit span), moments about mid-chord (CCW), bound circulation, LESP and
+    diagnostics into out_row. work: complex scratch (5, capacity); rbuf: float scratch (8, 2 capacity).
     """
     vel, z_old, vel2, zeta_s, img_s = work[0], work[1], work[2], work[3], work[4]
     for k in range(N_OUT):
@@ -415,71 +485,34 @@ def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, out_row):
     rho = prm[P_RHO]
     delta = prm[P_CORE] * c
     eps_z = prm[P_EPS_Z]
+    vmax = prm[P_VMAX]
     n = int(st[S_N])
     cap = z.shape[0]
-    # sub-steps from the fastest edge speed over the step
     vmax_edge = 0.0
     for kin in (kin0, kin1):
-        sp = abs(complex(kin[3], kin[4])) + abs(kin[5]) * 0.5 * c
-        vmax_edge = max(vmax_edge, sp)
+        vmax_edge = max(vmax_edge, abs(complex(kin[3], kin[4])) + abs(kin[5]) * 0.5 * c)
     m = 1
     if vmax_edge * dt > prm[P_SUB_TOL] * c:
         m = int(math.ceil(vmax_edge * dt / (prm[P_SUB_TOL] * c)))
     m = min(max(m, 1), int(prm[P_SUB_MAX]))
     h = dt / m
-    art = 0.0 + 0.0j
-    art_pi = 0.0
     p_c0 = complex(st[S_P_CIRC_RE], st[S_P_CIRC_IM])
     p_nc0 = complex(st[S_P_NC_RE], st[S_P_NC_IM])
-    pi_c0 = st[S_PI_CIRC]
-    pi_nc0 = st[S_PI_NC]
-    pc = p_c0
-    pnc = p_nc0
-    pic = pi_c0
-    pinc = pi_nc0
+    pc, pnc, pic, pinc = p_c0, p_nc0, st[S_PI_CIRC], st[S_PI_NC]
+    art = 0.0 + 0.0j
     m_c = 0.0
     m_nc = 0.0
-    vmax = prm[P_VMAX]
     for sub in range(m):
-        f0 = sub / m
-        f1 = (sub + 1.0) / m
-        zc = complex(kin0[0] + f0 * (kin1[0] - kin0[0]), kin0[1] + f0 * (kin1[1] - kin0[1]))
-        th = kin0[2] + f0 * (kin1[2] - kin0[2])
-        zcd = complex(kin0[3] + f0 * (kin1[3] - kin0[3]), kin0[4] + f0 * (kin1[4] - kin0[4]))
-        thd = kin0[5] + f0 * (kin1[5] - kin0[5])
-        rot = cmath.exp(1j * th)
+        zc, th, zcd, thd, rot = _plate_at(kin0, kin1, sub / m)
+        zc1, th1, zcd1, thd1, rot1 = _plate_at(kin0, kin1, (sub + 1.0) / m)
         if n + 2 > cap:
             out_row[O_ERR] = ERR_CAPACITY
             st[S_N] = n
             return
-        st[S_ART_RE] = 0.0
-        st[S_ART_IM] = 0.0
-        st[S_ART_PI] = 0.0
-        _guard(z, gam, n, st, zc, rot, a, rho, prm[P_GUARD], int(st[S_LAST_TE]), int(st[S_LAST_LE]))
-        n_new = _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, h, out_row)
-        if n_new < 0:
-            st[S_N] = n
-            return
-        n = n_new
-        if n > int(prm[P_MERGE_LIMIT]):
-            n = _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm)
-        art += complex(st[S_ART_RE], st[S_ART_IM])
-        art_pi += st[S_ART_PI]
-        vb = zcd * rot.conjugate()
-        pc_new, pnc_new, pic_new, pinc_new = impulses(z, gam, n, zc, rot, a, rho, vb.imag, thd, c)
-        # moment about the moving mid-chord: -dPi/dt - Im(conj(zcdot) P), P at mid-sub-step
-        m_c += -(pic_new - pic) - h * (zcd.conjugate() * 0.5 * (pc_new + pc)).imag
-        m_nc += -(pinc_new - pinc) - h * (zcd.conjugate() * 0.5 * (pnc_new + pnc)).imag
-        m_c += st[S_ART_PI]
-        pc, pnc, pic, pinc = pc_new, pnc_new, pic_new, pinc_new
-        # convect to the end of the sub-step
-        zc1 = complex(kin0[0] + f1 * (kin1[0] - kin0[0]), kin0[1] + f1 * (kin1[1] - kin0[1]))
-        th1 = kin0[2] + f1 * (kin1[2] - kin0[2])
-        zcd1 = complex(kin0[3] + f1 * (kin1[3] - kin0[3]), kin0[4] + f1 * (kin1[4] - kin0[4]))
-        thd1 = kin0[5] + f1 * (kin1[5] - kin0[5])
-        rot1 = cmath.exp(1j * th1)
+        # convect from the start to the end of the sub-step
         for k in range(n):
             z_old[k] = z[k]
+        vb = zcd * rot.conjugate()
         induced_velocities(z, gam, n, zc, rot, a, vb.imag, thd, delta, eps_z, vel, zeta_s, img_s, rbuf)
         if int(prm[P_SCHEME]) == SCHEME_RK2:
             for k in range(n):
@@ -487,12 +520,9 @@ def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, out_row):
             vb1 = zcd1 * rot1.conjugate()
             induced_velocities(z, gam, n, zc1, rot1, a, vb1.imag, thd1, delta, eps_z, vel2, zeta_s, img_s, rbuf)
             for k in range(n):
-                z[k] = z_old[k] + 0.5 * h * (vel[k] + vel2[k])
                 vel[k] = 0.5 * (vel[k] + vel2[k])
-        else:
-            for k in range(n):
-                z[k] = z_old[k] + h * vel[k]
         for k in range(n):
+            z[k] = z_old[k] + h * vel[k]
             sp = abs(vel[k])
             if not (sp == sp) or not (z[k].real == z[k].real):
                 out_row[O_ERR] = ERR_NONFINITE
@@ -502,12 +532,20 @@ def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, out_row):
                 out_row[O_ERR] = ERR_RUNAWAY
                 st[S_N] = n
                 return
-        # a vortex that jumped across the plate goes back to its side; book the impulse change
+        # a vortex that jumped across the plate goes back to its side (artificial impulse change)
         jump, jump_pi = _crossing_reflect(z_old, z, gam, n, zc, rot, zc1, rot1, c, a, rho, st)
-        art += jump
-        art_pi += jump_pi
-        m_c += jump_pi
-    # impulse at the end of the step is that after the last shedding (aero.md 1.6): force over the step
+        # shed at the end state; book the impulse there
+        n, pc1, pnc1, pic1, pinc1, art1, art_pi1 = _shed_at(prm, st, z, gam, edge, n, zc1, th1, zcd1, thd1, rot1,
+                                                             h, out_row)
+        if n < 0:
+            st[S_N] = int(st[S_N])
+            return
+        art += jump + art1
+        zcd_mid = 0.5 * (zcd + zcd1)
+        # moment about the moving mid-chord: -dPi/dt - Im(conj(zcdot) P) (aero.md 1.6)
+        m_c += -(pic1 - pic - jump_pi - art_pi1) - h * (zcd_mid.conjugate() * 0.5 * (pc1 + pc)).imag
+        m_nc += -(pinc1 - pinc) - h * (zcd_mid.conjugate() * 0.5 * (pnc1 + pnc)).imag
+        pc, pnc, pic, pinc = pc1, pnc1, pic1, pinc1
     f_c = -(pc - p_c0 - art) / dt
     f_nc = -(pnc - p_nc0) / dt
     out_row[O_FX_C] = f_c.real
