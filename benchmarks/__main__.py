@@ -2,14 +2,18 @@
 
 import argparse
 
-from . import bench_hover
+from . import bench_hover, bench_vortex
 
 
 def main() -> None:
     p = argparse.ArgumentParser(prog="python -m benchmarks")
     p.add_argument("--quick", action="store_true", help="fewer wingbeats and repeats (a smoke run)")
+    p.add_argument("only", nargs="?", choices=["hover", "vortex"], help="run one benchmark only")
     args = p.parse_args()
-    bench_hover.run(quick=args.quick)
+    if args.only in (None, "hover"):
+        bench_hover.run(quick=args.quick)
+    if args.only in (None, "vortex"):
+        bench_vortex.run(quick=args.quick)
 
 
 if __name__ == "__main__":

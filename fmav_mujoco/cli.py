@@ -1,4 +1,4 @@
-"""Command line: ``fmav demo`` (trim and hover the default FMAV), ``fmav trim``."""
+"""Command line: ``fmav demo`` (trim and hover the default FMAV), ``fmav trim``, ``fmav validate section``."""
 
 from __future__ import annotations
 
@@ -93,6 +93,16 @@ def cmd_trim(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_validate(args: argparse.Namespace) -> int:
+    if args.suite == "section":
+        from .validation.section_plots import write_section_validation
+
+        paths = write_section_validation(args.out_dir, progress=_print)
+        _print("wrote " + ", ".join(str(p) for p in paths))
+        return 0
+    raise ValueError(f"unknown validation suite {args.suite!r}; available: section")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fmav", description="fmav-mujoco: flapping-wing MAV simulator")
     sub = p.add_subparsers(dest="command", required=True)
@@ -111,6 +121,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--aero", default="quasi_steady", choices=["quasi_steady"])
     t.add_argument("-v", "--verbose", action="store_true", help="print every evaluation")
     t.set_defaults(func=cmd_trim)
+    v = sub.add_parser("validate", help="validation cases against their references, as PNG figures")
+    v.add_argument("suite", choices=["section"], help="section: the 2-D point-vortex model")
+    v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .)")
+    v.set_defaults(func=cmd_validate)
     return p
 
 

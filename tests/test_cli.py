@@ -47,3 +47,11 @@ def test_unwritable_output_fails_before_simulating(tmp_path, capsys):
 def test_fmav_entry_point_help():
     out = subprocess.run([sys.executable, "-m", "fmav_mujoco.cli", "--help"], capture_output=True, text=True)
     assert out.returncode == 0 and "demo" in out.stdout
+
+
+def test_validate_section_writes_its_figures(tmp_path, capsys):
+    assert cli.main(["validate", "section", "--out-dir", str(tmp_path)]) == 0
+    names = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert names == ["section_added_mass.png", "section_delayed_stall.png", "section_hover.png",
+                     "section_rotation.png", "section_wagner.png"]
+    assert "wagner: max |Phi - Jones|" in capsys.readouterr().out

@@ -1,0 +1,121 @@
+"""The point-vortex convection kernel: vortex-pair evaluations per second, side by side.
+
+Cases (same targets and sources, all in one run): the project's blocked kernel on 1 and 2 threads; a
+straightforward numba double loop (complex arithmetic, target-outer) on 1 thread and parallel over
+targets; a pure-numpy broadcast version. A pair is one target against one source (a vortex or an
+image); a step with N free vortices evaluates 2 N^2 pairs. The machine bound assumes one packed
+division per pair: cores x clock x (8 lanes / 16 cycles) for AVX-512 double division. Then whole
+section steps per second at 150, 500, 2000 and 8000 vortices.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from fmav_mujoco.aero import vortex_kernels as vk
+from fmav_mujoco.aero.vortex2d import PlateState, VortexSection
+
+
+def _naive(tz, d2, sz, sg, out):
+    for j in prange(tz.size):
+        s = 0.0 + 0.0j
+        for k in range(sz.size):
+            d = tz[j] - sz[k]
+            s += sg[k] * d.conjugate() / (d.real * d.real + d.imag * d.imag + d2[j])
+        out[j] = s
+
+
+naive_serial = njit(cache=True)(_naive)
+naive_parallel = njit(cache=True, parallel=True)(_naive)
+
+
+def numpy_pairs(tz, d2, sz, sg, out, chunk=256):
+    for j0 in range(0, tz.size, chunk):
+        d = tz[j0:j0 + chunk, None] - sz[None, :]
+        out[j0:j0 + chunk] = np.sum(sg * d.conj() / (d.real**2 + d.imag**2 + d2[j0:j0 + chunk, None]), axis=1)
+
+
+def _clock_hz() -> float:
+    try:
+        with open("/proc/cpuinfo") as fh:
+            mhz = [float(line.split(":")[1]) for line in fh if line.startswith("cpu MHz")]
+        return 1e6 * max(mhz)
+    except (OSError, ValueError):
+        return 2.6e9
+
+
+def _rate(fn, pairs, min_time=0.3):
+    fn()
+    reps, t = 0, 0.0
+    t0 = time.perf_counter()
+    while t < min_time:
+        fn()
+        reps += 1
+        t = time.perf_counter() - t0
+    return reps * pairs / t
+
+
+def run(quick: bool = False) -> dict[str, float]:
+    n = 1000 if quick else 4000
+    rng = np.random.default_rng(0)
+    tz = rng.normal(size=n) + 1j * rng.normal(size=n)
+    sz = np.concatenate([tz, 1.0 / tz.conj()])
+    sg = np.concatenate([rng.normal(size=n), -rng.normal(size=n)])
+    d2 = np.full(n, 1e-4)
+    tx, ty = np.ascontiguousarray(tz.real), np.ascontiguousarray(tz.imag)
+    sx, sy = np.ascontiguousarray(sz.real), np.ascontiguousarray(sz.imag)
+    ox, oy = np.zeros(n), np.zeros(n)
+    out = np.zeros(n, dtype=np.complex128)
+    pairs = n * sz.size
+    threads = numba.config.NUMBA_NUM_THREADS
+    rates = {}
+    for nt in sorted({1, min(2, threads)}):
+        numba.set_num_threads(nt)
+        rates[f"blocked kernel, {nt} thread(s)"] = _rate(lambda: vk.pair_sums(tx, ty, d2, sx, sy, sg, n, 2 * n, ox, oy), pairs)
+    numba.set_num_threads(threads)
+    rates["naive numba loop, 1 thread"] = _rate(lambda: naive_serial(tz, d2, sz, sg, out), pairs)
+    rates[f"naive numba loop, parallel ({threads})"] = _rate(lambda: naive_parallel(tz, d2, sz, sg, out), pairs)
+    numpy_n = min(n, 1000)
+    rates["pure numpy"] = _rate(lambda: numpy_pairs(tz[:numpy_n], d2[:numpy_n], sz, sg, out[:numpy_n]),
+                                numpy_n * sz.size, min_time=0.2)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    bound = cores * _clock_hz() * 8 / 16
+    print(f"\nvortex pair kernel: {n} targets x {sz.size} sources; machine bound {bound:.3g} pairs/s "
+          f"({cores} cores x {_clock_hz() / 1e9:.2f} GHz x 8 lanes / 16 cycles per packed division)")
+    print(f"{'case':<36} {'pairs/s':>10} {'x naive 1 thread':>17} {'of bound':>9}")
+    base = rates["naive numba loop, 1 thread"]
+    for k, v in rates.items():
+        print(f"{k:<36} {v:10.3g} {v / base:17.2f} {v / bound:9.2f}")
+
+    print(f"\nsection steps per second (forward Euler, both edges shedding, no merging)")
+    print(f"{'vortices':>9} {'steps/s':>10} {'pairs/s':>10}")
+    for nv in (150, 500, 2000) if quick else (150, 500, 2000, 8000):
+        sec = VortexSection(1.0, 0.01, lev="kutta", capacity=nv + 64)
+        sec.start(PlateState(0j, -math.radians(30), -1 + 0j, 0.0))
+        # a synthetic wake of nv vortices behind the plate
+        sec.z[:nv] = 1.0 + 3 * rng.random(nv) + 1j * (rng.random(nv) - 0.5)
+        sec.gam[:nv] = 0.01 * rng.normal(size=nv)
+        sec.st[vk.S_N] = nv
+        sec.st[vk.S_LAST_TE] = -1
+        sec.st[vk.S_LAST_LE] = -1
+        state = PlateState(-0.01 + 0j, -math.radians(30), -1 + 0j, 0.0)
+        z0, g0, st0 = sec.z.copy(), sec.gam.copy(), sec.st.copy()
+
+        def one_step():
+            sec.z[:], sec.gam[:], sec.st[:] = z0, g0, st0
+            sec._kin = PlateState(0j, -math.radians(30), -1 + 0j, 0.0).as_array()
+            sec.step(state)
+
+        sps = _rate(one_step, 1, min_time=0.3)
+        print(f"{nv:9d} {sps:10.1f} {sps * 2 * (nv + 2) ** 2:10.3g}")
+    return rates
+
+
+if __name__ == "__main__":
+    run()

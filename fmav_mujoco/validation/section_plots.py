@@ -1,0 +1,146 @@
+"""``fmav validate section``: the 2-D section model against its references, as PNG figures.
+
+Each figure shows the model next to the independent reference of ``references.py`` (the same values
+the tests assert) and prints the headline number of the case.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..aero.vortex2d import Amalgamation, VortexSection, hover_2d, impulsive_start, pivoting_motion  # noqa: E402
+from . import references as ref  # noqa: E402
+
+__all__ = ["write_section_validation"]
+
+
+def _save(fig, out: Path, name: str) -> Path:
+    path = out / name
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _wagner(out: Path, say) -> Path:
+    dt = 0.0125
+    alpha = math.radians(5.0)
+    h = VortexSection(1.0, dt, lev="none", merge=Amalgamation()).run(impulsive_start(1.0, 5.0), int(40 / dt))
+    s = 2 * h.t_force
+    phi = h.force.imag / 0.5 / ref.kutta_joukowski_cl(alpha)
+    w = (s >= 1) & (s <= 80)
+    err = np.abs(phi[w] - ref.wagner_jones(s[w])).max()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(s, phi, label="point-vortex section (attached, 5 deg)")
+    ax.plot(s, ref.wagner_jones(s), "k--", label="Wagner (R.T. Jones)")
+    ax.axhline(1.0, color="grey", lw=0.8)
+    ax.set(xlim=(0, 80), ylim=(0.4, 1.05), xlabel="semichords travelled s", ylabel="C_L / 2 pi sin(alpha)",
+           title=f"Impulsive start: max |error| {err:.3f} for s in [1, 80]; C_L at 40 chords {phi[-1]:.3f} of steady")
+    ax.legend()
+    say(f"  wagner: max |Phi - Jones| = {err:.4f}; steady fraction at 40 chords {phi[-1]:.4f}")
+    return _save(fig, out, "section_wagner.png")
+
+
+def _delayed_stall(out: Path, say) -> Path:
+    fig, ax = plt.subplots(figsize=(7, 4))
+    crit = math.sin(math.radians(ref.DICKINSON_GOETZ_STALL_DEG))
+    for alpha, lev in ((45.0, "kutta"), (30.0, "lesp"), (10.0, "lesp")):
+        sec = VortexSection(1.0, 0.02, lev=lev, lesp_crit=crit)
+        h = sec.run(impulsive_start(1.0, alpha), 400)
+        x = h.t_force
+        cl = h.force.imag / 0.5
+        ratio = cl[(x >= 0.5) & (x <= 1.5)].mean() / cl[(x >= 4.5) & (x <= 5.5)].mean()
+        ax.plot(x, cl, label=f"{alpha:g} deg ({lev}): C_L(0.5-1.5)/C_L(4.5-5.5) = {ratio:.2f}")
+        say(f"  impulsive start {alpha:g} deg ({lev}): early/late lift ratio {ratio:.3f}")
+    lo, hi = ref.DICKINSON_GOETZ_RATIO_BAND
+    ax.set(xlabel="chords travelled", ylabel="C_L", ylim=(0, 4),
+           title=f"Dickinson & Goetz 1993: ratio in [{lo}, {hi}] above {ref.DICKINSON_GOETZ_STALL_DEG} deg, "
+                 "no delay below")
+    ax.legend(fontsize=8)
+    return _save(fig, out, "section_delayed_stall.png")
+
+
+def _added_mass(out: Path, say) -> Path:
+    acc = 3.0
+    mot = pivoting_motion(lambda t: (0.0, 0.0), lambda t: (0.5 * acc * t * t, acc * t), lambda t: (0.0, 0.0), 1.0)
+    h = VortexSection(1.0, 0.01, te_shedding=False).run(mot, 50)
+    expected = -ref.plate_added_mass(1.0, 1.0) * acc
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(h.t_force, h.force.imag, "o", ms=3, label="impulse method")
+    ax.axhline(expected, color="k", ls="--", label="-rho pi c^2/4 a")
+    ax.set(xlabel="t (s)", ylabel="F_n (N/m)", title="Plate accelerated normal to itself (no wake)")
+    ax.legend()
+    say(f"  added mass: relative error {np.abs(h.force.imag / expected - 1).max():.1e}")
+    return _save(fig, out, "section_added_mass.png")
+
+
+def _rotation(out: Path, say) -> Path:
+    omega, dt = 0.002, 0.025
+    series = {}
+    for pivot in (0.0, 0.5):
+        mot = pivoting_motion(lambda t: (-t, -1.0), lambda t: (0.0, 0.0),
+                              lambda t: (-math.radians(5.0) - omega * t, -omega), 1.0, pivot=pivot)
+        h = VortexSection(1.0, dt, lev="none", merge=Amalgamation()).run(mot, 1600)
+        series[pivot] = (h.t_force, h.body_components("force_circ")[1])
+    expected = ref.rotational_normal_force(1.0, 1.0, omega, 1.0, 0.0) - ref.rotational_normal_force(1.0, 1.0, omega, 1.0, 0.5)
+    t, f0 = series[0.0]
+    diff = f0 - series[0.5][1]
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(t, diff / expected, label="model: F_n(pivot LE) - F_n(pivot mid-chord)")
+    ax.plot(t, ref.wagner_jones(2 * t), "k:", label="Wagner build-up of a step in downwash")
+    ax.axhline(1.0, color="k", ls="--", label="pi (x0_b - x0_a) rho U Omega c^2")
+    ax.set(xlabel="chords travelled", ylabel="ratio to quasi-steady", ylim=(0.4, 1.1),
+           title=f"Rotational circulation: {diff[-1] / expected:.3f} of the quasi-steady value at 40 chords")
+    ax.legend(fontsize=8)
+    say(f"  rotational limit: {diff[-1] / expected:.4f} of pi (3/4 - x0) rho U Omega c^2 (difference of pivots)")
+    return _save(fig, out, "section_rotation.png")
+
+
+def _hover(out: Path, say) -> Path:
+    a0, f = 2.8, 1.0 / (math.pi * 2.8)  # U_max = pi f A0 = 1
+    dt = 0.04
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for name, phase in (("advanced", math.pi / 4), ("symmetric", 0.0), ("delayed", -math.pi / 4)):
+        try:
+            h = VortexSection(1.0, dt, lev="kutta").run(hover_2d(a0, f, phase), int(round(4 / (f * dt))))
+        except RuntimeError as exc:  # SimulationDiverged
+            say(f"  hover {name}: {exc}")
+            continue
+        cyc = h.t_force * f
+        cl, cd = h.force.imag / 0.5, h.force.real / 0.5
+        m = cyc >= 1
+        ax[0].plot(cyc, cl, label=f"{name}: mean C_L {cl[m].mean():.2f}, max |C_L| {np.abs(cl[m]).max():.1f}")
+        ax[1].plot(cyc, cd, label=name)
+        say(f"  hover {name}: mean C_L {cl[m].mean():.3f}, max |C_L| over cycles 2-4 {np.abs(cl[m]).max():.2f}")
+    ax[0].axhline(6, color="r", ls=":", lw=0.8)
+    ax[0].axhline(-6, color="r", ls=":", lw=0.8)
+    ax[0].set(ylabel="C_L (on U_max)", ylim=(-10, 10),
+              title="Wang, Birch & Dickinson 2004 2-D hover, A0/c = 2.8, both edges shedding")
+    ax[0].legend(fontsize=8)
+    ax[1].set(xlabel="cycles", ylabel="C_D (on U_max)", ylim=(-10, 10))
+    return _save(fig, out, "section_hover.png")
+
+
+CASES: dict[str, Callable] = {"wagner": _wagner, "delayed_stall": _delayed_stall, "added_mass": _added_mass,
+                              "rotation": _rotation, "hover": _hover}
+
+
+def write_section_validation(out_dir: str | Path, progress: Callable[[str], None] | None = None) -> list[Path]:
+    """Run every 2-D section case and write its PNG into ``out_dir``; returns the paths."""
+    out = Path(out_dir)
+    if not out.is_dir():
+        raise ValueError(f"output folder {out} does not exist")
+    say = progress or (lambda s: None)
+    paths = []
+    for name, case in CASES.items():
+        say(f"section case {name} ...")
+        paths.append(case(out, say))
+    return paths
