@@ -445,6 +445,18 @@ def _shed_at(prm, st, z, gam, edge, n, zc, th, zcd, thd, rot, h, out_row):
 
 
 @njit(cache=True, fastmath=False)
+def _store_impulse(st, pc, pnc, pic, pinc, n):
+    """Keep the impulse of the latest shedding (the next step's force differences it) and the count."""
+    st[S_P_CIRC_RE] = pc.real
+    st[S_P_CIRC_IM] = pc.imag
+    st[S_P_NC_RE] = pnc.real
+    st[S_P_NC_IM] = pnc.imag
+    st[S_PI_CIRC] = pic
+    st[S_PI_NC] = pinc
+    st[S_N] = n
+
+
+@njit(cache=True, fastmath=False)
 def section_start(prm, st, z, gam, edge, kin0, dt, out_row):
     """Fluid at rest, plate at kin0: shed the first vortices (Kutta at t0) and record the impulse.
 
@@ -455,13 +467,7 @@ def section_start(prm, st, z, gam, edge, kin0, dt, out_row):
     n, pc, pnc, pic, pinc, art, art_pi = _shed_at(prm, st, z, gam, edge, 0, zc, th, zcd, thd, rot, dt, out_row)
     if n < 0:
         return
-    st[S_P_CIRC_RE] = pc.real
-    st[S_P_CIRC_IM] = pc.imag
-    st[S_P_NC_RE] = pnc.real
-    st[S_P_NC_IM] = pnc.imag
-    st[S_PI_CIRC] = pic
-    st[S_PI_NC] = pinc
-    st[S_N] = n
+    _store_impulse(st, pc, pnc, pic, pinc, n)
 
 
 @njit(cache=True, fastmath=False)
@@ -560,13 +566,7 @@ def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, out_row):
     out_row[O_GAMMA_B] = gb
     out_row[O_N] = n
     out_row[O_SUB] = m
-    st[S_P_CIRC_RE] = pc.real
-    st[S_P_CIRC_IM] = pc.imag
-    st[S_P_NC_RE] = pnc.real
-    st[S_P_NC_IM] = pnc.imag
-    st[S_PI_CIRC] = pic
-    st[S_PI_NC] = pinc
-    st[S_N] = n
+    _store_impulse(st, pc, pnc, pic, pinc, n)
     st[S_STEPS] += 1
     if not (math.isfinite(f_c.real) and math.isfinite(f_c.imag) and math.isfinite(m_c)):
         out_row[O_ERR] = ERR_NONFINITE
