@@ -141,6 +141,8 @@ class VortexSection:
         vmax_factor: a vortex faster than this times u_ref means divergence.
         capacity: initial vortex capacity (grows as needed).
         te_shedding: False turns all shedding off (no wake: pure added-mass potential flow).
+        capture: a free vortex that comes closer to an edge than that edge's nascent vortex joins it
+            (circulation conserved, impulse change booked); see ``vortex_kernels._capture``.
         label: name used in error messages (e.g. the strip).
     """
 
@@ -148,7 +150,7 @@ class VortexSection:
                  u_ref: float = 1.0, core: float = 0.05, eps_z: float = 0.1, guard: float = 0.05,
                  scheme: str = "euler", substep_tol: float = 0.05, max_substeps: int = 16,
                  merge: Amalgamation | None = None, vmax_factor: float = 200.0, capacity: int = 1024,
-                 te_shedding: bool = True, label: str = "section") -> None:
+                 te_shedding: bool = True, capture: bool = True, label: str = "section") -> None:
         for name, value in (("chord", chord), ("dt", dt), ("rho", rho), ("u_ref", u_ref),
                             ("substep_tol", substep_tol), ("vmax_factor", vmax_factor)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -175,6 +177,7 @@ class VortexSection:
         p[vk.P_MERGE_LIMIT], p[vk.P_MERGE_HARD], p[vk.P_MERGE_WINDOW] = m.limit, max(m.hard, m.limit), m.window
         p[vk.P_VMAX] = vmax_factor * u_ref
         p[vk.P_TE_SHED] = 1.0 if te_shedding else 0.0
+        p[vk.P_CAPTURE] = 1.0 if capture else 0.0
         self.params = p
         self._alloc(int(capacity))
         self.state = None
@@ -185,6 +188,7 @@ class VortexSection:
         self.edge = np.zeros(capacity, dtype=np.int8)
         self.work = np.zeros((5, capacity), dtype=np.complex128)
         self.rbuf = np.zeros((8, 2 * capacity))
+        self.taken = np.zeros(capacity, dtype=np.int8)
 
     def _grow(self) -> None:
         n = self.n
@@ -203,7 +207,7 @@ class VortexSection:
         self.time = float(t0)
         self.steps = 0
         row = np.zeros(vk.N_OUT)
-        vk.section_start(self.params, self.st, self.z, self.gam, self.edge, self._kin, self.dt, row)
+        vk.section_start(self.params, self.st, self.z, self.gam, self.edge, self._kin, self.dt, self.taken, row)
         if row[vk.O_ERR] != vk.ERR_NONE:
             raise SimulationDiverged(f"{self.label}: a singular shedding system at the start")
 
@@ -217,7 +221,7 @@ class VortexSection:
         while self.n + 2 * int(self.params[vk.P_SUB_MAX]) + 2 > self.z.size:
             self._grow()
         row = np.zeros(vk.N_OUT)
-        vk.section_step(self.params, self.st, self.z, self.gam, self.edge, self._kin, kin1, self.dt, self.work, self.rbuf, row)
+        vk.section_step(self.params, self.st, self.z, self.gam, self.edge, self._kin, kin1, self.dt, self.work, self.rbuf, self.taken, row)
         err = int(row[vk.O_ERR])
         if err != vk.ERR_NONE:
             what = {vk.ERR_NONFINITE: "non-finite values", vk.ERR_RUNAWAY: "a runaway vortex velocity",

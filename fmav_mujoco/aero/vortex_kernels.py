@@ -23,8 +23,8 @@ from numba import njit, prange
 P_CHORD, P_RHO, P_CORE, P_EPS_Z, P_GUARD, P_LESP_CRIT, P_U_REF, P_LEV_MODE, P_SCHEME = 0, 1, 2, 3, 4, 5, 6, 7, 8
 P_SUB_TOL, P_SUB_MAX, P_MERGE_V0, P_MERGE_D0, P_MERGE_LIMIT, P_MERGE_HARD, P_MERGE_WINDOW, P_VMAX = (
     9, 10, 11, 12, 13, 14, 15, 16)
-P_TE_SHED = 17
-N_PARAMS = 18
+P_TE_SHED, P_CAPTURE = 17, 18
+N_PARAMS = 19
 LEV_ALWAYS, LEV_LESP, LEV_NEVER = 0, 1, 2
 SCHEME_EULER, SCHEME_RK2 = 0, 1
 
@@ -288,20 +288,8 @@ def _ahead(offset, v_edge, dt, c):
 
 
 @njit(cache=True, fastmath=False)
-def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row):
-    """Place and solve the nascent vortices at the current plate state; returns the new count (or -1).
-
-    With trailing-edge shedding off (pure potential flow, no wake) nothing is shed at all."""
-    c = prm[P_CHORD]
-    a = 0.25 * c
-    rot = cmath.exp(1j * th)
-    conj_rot = rot.conjugate()
-    vb = zcd * conj_rot
-    vn = vb.imag
-    om = thd
-    mode = int(prm[P_LEV_MODE])
-    uref = prm[P_U_REF]
-    # residuals from the body motion and the existing vortices
+def _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om):
+    """(R_TE, R_LE): W'(edge)/i from the plate motion and the existing vortices (aero.md 1.3)."""
     r_te = 2.0 * (vn + om * a)
     r_le = 2.0 * (vn - om * a)
     for k in range(n):
@@ -309,7 +297,59 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row):
         ate, ale = kutta_coefficients(zeta, a)
         r_te += ate * gam[k]
         r_le += ale * gam[k]
+    return r_te, r_le
+
+
+@njit(cache=True, fastmath=False)
+def _capture(z, gam, n, st, zc, rot, a, rho, z_edge, p_new, skip, taken):
+    """Move every free vortex closer to an edge than that edge's nascent vortex onto the nascent
+    position (flagged in ``taken``; its circulation joins the nascent vortex after the solve).
+
+    A vortex at distance d from an edge induces an edge velocity ~ 1/sqrt(d); one that wake capture
+    brings closer than the nascent vortex would demand a larger, opposite nascent vortex -- the force
+    spikes of the 2-D hover. Circulation is conserved; the impulse change is booked as artificial.
+    Returns how many vortices were captured.
+    """
+    radius = abs(p_new - z_edge)
+    conj_rot = rot.conjugate()
+    count = 0
+    for k in range(n):
+        if k == skip or taken[k] != 0 or abs(z[k] - z_edge) >= radius:
+            continue
+        h0 = (z[k] - zc) * conj_rot
+        h1 = (p_new - zc) * conj_rot
+        z0 = to_circle(h0, a)
+        z1 = to_circle(h1, a)
+        jump = -1j * rho * rot * gam[k] * (pair_impulse(z1, a) - pair_impulse(z0, a))
+        st[S_ART_RE] += jump.real
+        st[S_ART_IM] += jump.imag
+        st[S_ART_PI] += rho * gam[k] * (pair_angular(z1, h1, a) - pair_angular(z0, h0, a))
+        z[k] = p_new
+        taken[k] = 1
+        count += 1
+    return count
+
+
+@njit(cache=True, fastmath=False)
+def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
+    """Place and solve the nascent vortices at the current plate state; returns the new count (or -1).
+
+    With trailing-edge shedding off (pure potential flow, no wake) nothing is shed at all.
+    taken: int scratch (>= n), zero on entry and on exit.
+    """
+    c = prm[P_CHORD]
+    a = 0.25 * c
+    rho = prm[P_RHO]
+    rot = cmath.exp(1j * th)
+    conj_rot = rot.conjugate()
+    vb = zcd * conj_rot
+    vn = vb.imag
+    om = thd
+    mode = int(prm[P_LEV_MODE])
+    uref = prm[P_U_REF]
+    capture = prm[P_CAPTURE] != 0.0
     if prm[P_TE_SHED] == 0.0:
+        r_te, r_le = _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om)
         out_row[O_LESP] = -r_le / (4.0 * uref)
         return n
     # nascent positions: a third of the way from the edge to the previous vortex of that edge
@@ -339,11 +379,16 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row):
     if abs(zeta_te) < 1.01 * a:
         zeta_te *= 1.01 * a / abs(zeta_te)
         p_te = zc + rot * from_circle(zeta_te, a)
+    captured = 0
+    if capture:
+        captured += _capture(z, gam, n, st, zc, rot, a, rho, z_te, p_te, last_te, taken)
+    r_te, r_le = _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om)
     ate_t, ale_t = kutta_coefficients(zeta_te, a)
     g_te = -r_te / ate_t
     lesp = -(r_le + ale_t * g_te) / (4.0 * uref)
     shed_le = mode == LEV_ALWAYS or (mode == LEV_LESP and abs(lesp) > prm[P_LESP_CRIT])
     g_le = 0.0
+    p_le = z_le
     if shed_le:
         if last_le >= 0:
             p_le = z_le + (z[last_le] - z_le) / 3.0
@@ -355,6 +400,11 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row):
         if abs(zeta_le) < 1.01 * a:
             zeta_le *= 1.01 * a / abs(zeta_le)
             p_le = zc + rot * from_circle(zeta_le, a)
+        if capture:
+            before = captured
+            captured += _capture(z, gam, n, st, zc, rot, a, rho, z_le, p_le, last_le, taken)
+            if captured != before:
+                r_te, r_le = _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om)
         ate_l, ale_l = kutta_coefficients(zeta_le, a)
         target = 0.0
         if mode == LEV_LESP:
@@ -370,6 +420,28 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row):
         g_le = (b1 * ate_t - ale_t * b2) / det
         g_te = (ale_l * b2 - ate_l * b1) / det
         lesp = -(r_le + ale_t * g_te + ale_l * g_le) / (4.0 * uref)
+    out_row[O_GAM_TE] += g_te
+    out_row[O_GAM_LE] += g_le
+    # captured vortices join the nascent vortex at their (new) position
+    if captured:
+        k = n - 1
+        while k >= 0:
+            if taken[k] != 0:
+                taken[k] = 0
+                if z[k] == p_te:
+                    g_te += gam[k]
+                else:
+                    g_le += gam[k]
+                n = _remove(z, gam, edge, n, k)
+                for idx in (S_LAST_TE, S_LAST_LE):
+                    if st[idx] > k:
+                        st[idx] -= 1
+                if last_te > k:
+                    last_te -= 1
+                if last_le > k:
+                    last_le -= 1
+                st[S_MERGED] += 1
+            k -= 1
     z[n] = p_te
     gam[n] = g_te
     edge[n] = 0
@@ -384,8 +456,6 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row):
     else:
         st[S_LAST_LE] = -1  # the leading-edge sheet stops; a new one starts when shedding resumes
     out_row[O_LESP] = lesp
-    out_row[O_GAM_TE] += g_te
-    out_row[O_GAM_LE] += g_le
     return n
 
 
@@ -424,7 +494,7 @@ def _plate_at(kin0, kin1, f):
 
 
 @njit(cache=True, fastmath=False)
-def _shed_at(prm, st, z, gam, edge, n, zc, th, zcd, thd, rot, h, out_row):
+def _shed_at(prm, st, z, gam, edge, n, zc, th, zcd, thd, rot, h, out_row, taken):
     """Guard, shed and merge at one plate state; returns (n, P_circ, P_nc, Pi_circ, Pi_nc, artificial
     impulse, artificial angular impulse), n < 0 on failure."""
     c = prm[P_CHORD]
@@ -434,7 +504,7 @@ def _shed_at(prm, st, z, gam, edge, n, zc, th, zcd, thd, rot, h, out_row):
     st[S_ART_IM] = 0.0
     st[S_ART_PI] = 0.0
     _guard(z, gam, n, st, zc, rot, a, rho, prm[P_GUARD], int(st[S_LAST_TE]), int(st[S_LAST_LE]))
-    n = _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, h, out_row)
+    n = _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, h, out_row, taken)
     if n < 0:
         return n, 0j, 0j, 0.0, 0.0, 0j, 0.0
     if n > int(prm[P_MERGE_LIMIT]):
@@ -457,21 +527,22 @@ def _store_impulse(st, pc, pnc, pic, pinc, n):
 
 
 @njit(cache=True, fastmath=False)
-def section_start(prm, st, z, gam, edge, kin0, dt, out_row):
+def section_start(prm, st, z, gam, edge, kin0, dt, taken, out_row):
     """Fluid at rest, plate at kin0: shed the first vortices (Kutta at t0) and record the impulse.
 
     The impulse jump from rest (the delta-function force of an impulsive start) is not reported."""
     for k in range(N_OUT):
         out_row[k] = 0.0
     zc, th, zcd, thd, rot = _plate_at(kin0, kin0, 0.0)
-    n, pc, pnc, pic, pinc, art, art_pi = _shed_at(prm, st, z, gam, edge, 0, zc, th, zcd, thd, rot, dt, out_row)
+    n, pc, pnc, pic, pinc, art, art_pi = _shed_at(prm, st, z, gam, edge, 0, zc, th, zcd, thd, rot, dt, out_row,
+                                                  taken)
     if n < 0:
         return
     _store_impulse(st, pc, pnc, pic, pinc, n)
 
 
 @njit(cache=True, fastmath=False)
-def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, out_row):
+def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_row):
     """Advance one section by one step of dt from plate state kin0 (at t) to kin1 (at t + dt).
 
     kin = [Re zc, Im zc, th, Re zcdot, Im zcdot, thdot] (m, rad, m/s, rad/s). Sub-steps: the plate's
@@ -542,7 +613,7 @@ def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, out_row):
         jump, jump_pi = _crossing_reflect(z_old, z, gam, n, zc, rot, zc1, rot1, c, a, rho, st)
         # shed at the end state; book the impulse there
         n, pc1, pnc1, pic1, pinc1, art1, art_pi1 = _shed_at(prm, st, z, gam, edge, n, zc1, th1, zcd1, thd1, rot1,
-                                                             h, out_row)
+                                                             h, out_row, taken)
         if n < 0:
             st[S_N] = int(st[S_N])
             return
