@@ -1,4 +1,4 @@
-"""Command line: ``fmav demo`` (trim and hover the default FMAV), ``fmav trim``, ``fmav validate section``."""
+"""Command line: ``fmav demo`` (trim and hover the default FMAV), ``fmav trim``, ``fmav validate section|beam``."""
 
 from __future__ import annotations
 
@@ -100,7 +100,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
         paths = write_section_validation(args.out_dir, progress=_print)
         _print("wrote " + ", ".join(str(p) for p in paths))
         return 0
-    raise ValueError(f"unknown validation suite {args.suite!r}; available: section")
+    if args.suite == "beam":
+        from .validation.beam_plots import write_beam_validation
+
+        _print(f"wrote {write_beam_validation(args.out_dir, progress=_print)}")
+        return 0
+    raise ValueError(f"unknown validation suite {args.suite!r}; available: section, beam")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -122,7 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("-v", "--verbose", action="store_true", help="print every evaluation")
     t.set_defaults(func=cmd_trim)
     v = sub.add_parser("validate", help="validation cases against their references, as PNG figures")
-    v.add_argument("suite", choices=["section"], help="section: the 2-D point-vortex model")
+    v.add_argument("suite", choices=["section", "beam"],
+                   help="section: the 2-D point-vortex model; beam: the lumped wing beam")
     v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .)")
     v.set_defaults(func=cmd_validate)
     return p

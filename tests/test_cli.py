@@ -55,3 +55,9 @@ def test_validate_section_writes_its_figures(tmp_path, capsys):
     assert names == ["section_added_mass.png", "section_delayed_stall.png", "section_hover.png",
                      "section_rotation.png", "section_wagner.png"]
     assert "wagner: max |Phi - Jones|" in capsys.readouterr().out
+
+
+def test_validate_beam_writes_its_figure(tmp_path, capsys):
+    assert cli.main(["validate", "beam", "--out-dir", str(tmp_path)]) == 0
+    assert (tmp_path / "beam_frequencies.png").stat().st_size > 10_000
+    assert "beam n = 20" in capsys.readouterr().out

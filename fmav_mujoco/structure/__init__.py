@@ -1,0 +1,1 @@
+"""The lumped-parameter flexible wing: beam model, time integrators, aeroelastic coupling."""
