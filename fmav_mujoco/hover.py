@@ -73,11 +73,13 @@ def fly_hover(
     trim_result: TrimResult | None = None,
     log_every: int | None = None,
     progress: Callable[[str], None] | None = None,
+    structure=None,
 ) -> HoverResult:
     """Trim the vehicle (clamped), then hover closed loop for ``duration`` s from a disturbed start.
 
     log_every: keep a :class:`FlightLog` sample every k steps (None: no log).
     progress: callable(str) receiving progress lines.
+    structure: None/"rigid" or "flexible" wings (used for the trim too, unless trim_result is given).
     """
     if not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"duration = {duration!r} s must be positive")
@@ -85,11 +87,11 @@ def fly_hover(
     say = progress or (lambda s: None)
     if trim_result is None:
         say(f"trimming {vehicle.name} ({aero}) with the body clamped ...")
-        trim_result = trim(vehicle, aero=aero)
+        trim_result = trim(vehicle, aero=aero, structure=structure)
         control_derivatives(trim_result, vehicle)
     elif trim_result.derivatives is None:
         control_derivatives(trim_result, vehicle)
-    sim = Simulator(vehicle, aero=aero, kinematics=trim_result.kinematics.replace())
+    sim = Simulator(vehicle, aero=aero, kinematics=trim_result.kinematics.replace(), structure=structure)
     setpoint = sim.data.xpos[sim.root_body_id].copy()
     offset, quat = disturbed_start(offset_m, tilt_deg, direction, tilt_axis)
     sim.reset(position_world=setpoint + offset, quat_wxyz=quat)

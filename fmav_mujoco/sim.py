@@ -213,6 +213,8 @@ class Simulator:
             with ``body_twist``, move it at that constant velocity (stability derivatives).
         body_twist: (6,) prescribed body velocity for a clamped body: linear (m/s, world frame) and
             angular (rad/s, body frame).
+        structure: None or "rigid" (rigid wings), "flexible" (the vehicle's lumped beams, see
+            :mod:`fmav_mujoco.structure.wing`), or an object with ``bind``, ``reset``, ``step(sim) -> bool``.
         wind_world: (3,) uniform wind velocity, m/s, world frame.
 
     Attributes:
@@ -239,6 +241,7 @@ class Simulator:
         clamp_body: bool = False,
         wind_world=(0.0, 0.0, 0.0),
         body_twist=None,
+        structure=None,
     ) -> None:
         self.vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
         self.model = copy.copy(self.vehicle.model)
@@ -274,6 +277,8 @@ class Simulator:
         if self.wind_world.shape != (3,) or not np.all(np.isfinite(self.wind_world)):
             raise ValueError(f"wind_world must be three finite numbers (m/s), got {wind_world!r}")
         self.loads = Loads(self.sides, self.strips.n)
+        #: (n_wings, n_strips, 3) elastic twist (rad), normal velocity (m/s), twist rate (rad/s) per strip
+        self.strip_flex = np.zeros((len(self.sides), self.strips.n, 3))
         self._q = np.zeros((2, 3))
         self._qd = np.zeros((2, 3))
         self._qdd = np.zeros((2, 3))
@@ -288,6 +293,19 @@ class Simulator:
             aero = AERO_MODELS[aero]()
         self.aero = aero
         self.aero.bind(self)
+        if structure in (None, "rigid"):
+            structure = None
+        elif structure == "flexible":
+            from .structure.wing import FlexibleWings
+
+            if self.vehicle.structure is None:
+                raise ValueError(f"vehicle {self.vehicle.name!r} defines no wing structure (wing_EI_root, wing_GJ_root)")
+            structure = FlexibleWings(self.vehicle.structure)
+        elif isinstance(structure, str):
+            raise ValueError(f"structure = {structure!r}; available: 'rigid', 'flexible'")
+        self.structure = structure
+        if structure is not None:
+            structure.bind(self)
         self.kinematics = kinematics or self.vehicle.default_kinematics
         self.set_kinematics(self.kinematics)
         self.reset()
@@ -367,6 +385,9 @@ class Simulator:
             w = np.zeros(3) if angular_velocity_body is None else d.qvel[self._free_dadr + 3:self._free_dadr + 6].copy()
             self._match_momentum(v, w)
         self.aero.reset()
+        self.strip_flex[:] = 0.0
+        if self.structure is not None:
+            self.structure.reset()
         self._sum_qpos = np.zeros(7)
         self._sum_qvel = np.zeros(6)
         self._n_sum = 0
@@ -403,6 +424,10 @@ class Simulator:
             if not self.aero.step(self):
                 raise SimulationDiverged(
                     f"aerodynamic loads became non-finite at step time {d.time:.6f} s (wingbeat {self.wingbeat})"
+                )
+            if self.structure is not None and not self.structure.step(self):
+                raise SimulationDiverged(
+                    f"the wing structure became non-finite at step time {d.time:.6f} s (wingbeat {self.wingbeat})"
                 )
             v = self.views
             wrench_to_qfrc(self.loads.wing_array, v.xpos, v.xmat, v.xaxis, v.xanchor, self.wing_body_ids,

@@ -54,6 +54,9 @@ class VehicleSpec:
         sides: the wings present, ("left", "right") or ("left",).
         default_kinematics: the vehicle's nominal wingbeat.
         free: True when the vehicle body has a free joint.
+        structure: the wings' :class:`~fmav_mujoco.structure.wing.WingStructure`, if the MJCF gives
+            wing_EI_root and wing_GJ_root (optional: wing_EI_decay, wing_GJ_decay, wing_lumps,
+            wing_damping).
     """
 
     name: str
@@ -66,6 +69,7 @@ class VehicleSpec:
     sides: tuple[str, ...]
     default_kinematics: Kinematics
     free: bool
+    structure: object = None
 
     @property
     def total_mass(self) -> float:
@@ -148,7 +152,24 @@ def from_model(model: mujoco.MjModel, path: Path | str = "<model>") -> VehicleSp
     )
     return VehicleSpec(name=name, path=path, model=model, planform=planform, wing_mass=num["wing_mass"],
                        fluid_density=num["fluid_density"], n_strips=int(num["n_strips"]), sides=sides,
-                       default_kinematics=kin, free=free)
+                       default_kinematics=kin, free=free, structure=_structure(name, numerics, path))
+
+
+def _structure(name: str, numerics: dict, path: Path):
+    def get(key, default=None):
+        v = numerics.get(f"{name}/{key}")
+        return default if v is None else float(v[0])
+
+    ei, gj = get("wing_EI_root"), get("wing_GJ_root")
+    if ei is None or gj is None:
+        return None
+    from .structure.wing import WingStructure
+
+    for key, value in (("wing_EI_root", ei), ("wing_GJ_root", gj)):
+        if not (math.isfinite(value) and value > 0):
+            raise VehicleError(f"{path.name}: {name}/{key} = {value!r} must be positive")
+    return WingStructure(ei_root=ei, gj_root=gj, ei_decay=get("wing_EI_decay", 0.0), gj_decay=get("wing_GJ_decay", 0.0),
+                         lumps=int(get("wing_lumps", 20)), damping=get("wing_damping", 0.03))
 
 
 def wing_inertial(planform: Planform, mass: float, thickness: float = 2e-4) -> str:

@@ -38,6 +38,17 @@
     <numeric name="fmav/stroke_amplitude_deg" data="120"/>
     <numeric name="fmav/pitch_amplitude_deg" data="45"/>
     <numeric name="fmav/pitch_sharpness" data="3"/>
+    <!-- flexible wing (structure="flexible"): EI(x) = EI_root exp(-decay x/R), likewise GJ; first bending
+         mode about 205 Hz and first torsion mode about 255 Hz, 8 and 10 times the wingbeat (a carbon-spar
+         wing; insects sit at 2.6-6, reference/structure.md 4.4, but a third of this stiffness - bending at
+         4.8 times the wingbeat - grows an aeroelastic oscillation within ten wingbeats in this model);
+         3 % modal damping -->
+    <numeric name="fmav/wing_EI_root" data="3e-3"/>
+    <numeric name="fmav/wing_EI_decay" data="2"/>
+    <numeric name="fmav/wing_GJ_root" data="6e-4"/>
+    <numeric name="fmav/wing_GJ_decay" data="2"/>
+    <numeric name="fmav/wing_lumps" data="20"/>
+    <numeric name="fmav/wing_damping" data="0.03"/>
     <text name="fmav/planform" data="beta"/>
   </custom>
 

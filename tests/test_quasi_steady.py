@@ -22,7 +22,7 @@ def dickinson_1999(alpha_deg):
     return cl, cd
 
 
-def strip_force(velocity_wing, omega=(0.0, 0.0, 0.0), hinge_acc=(0.0, 0.0, 0.0)):
+def strip_force(velocity_wing, omega=(0.0, 0.0, 0.0), hinge_acc=(0.0, 0.0, 0.0), twist=0.0, normal_rate=0.0):
     """Force (wing frame = world here) on one strip at radius R0 of a wing whose frame is the world frame."""
     nb = 2
     xpos = np.zeros((nb, 3))
@@ -39,9 +39,12 @@ def strip_force(velocity_wing, omega=(0.0, 0.0, 0.0), hinge_acc=(0.0, 0.0, 0.0))
     g[qs.G_CHORD], g[qs.G_WIDTH], g[qs.G_X0] = C, DR, X0
     acc = np.zeros((1, 6))
     acc[0, 3:6] = hinge_acc
+    flex = np.zeros((1, 1, 3))
+    flex[0, 0, 0], flex[0, 0, 1] = twist, normal_rate
     strip_out = np.zeros((1, 1, qs.STRIP_COLUMNS))
     wing_out = np.zeros((1, qs.WING_COLUMNS))
-    ok = qs.qs_wing_loads(xpos, xmat, cvel, com, np.array([1]), 1, np.zeros(3), geom, RHO, acc, strip_out, wing_out)
+    ok = qs.qs_wing_loads(xpos, xmat, cvel, com, np.array([1]), 1, np.zeros(3), geom, RHO, acc, flex, strip_out,
+                          wing_out)
     assert ok
     np.testing.assert_allclose(wing_out[0, 0:3], strip_out[0, 0, 0:3])
     return wing_out[0, 0:3]
@@ -60,6 +63,19 @@ def test_translation_reproduces_dickinson_fits(alpha_deg):
     assert f @ e_lift / q == pytest.approx(cl, rel=1e-12)
     assert f @ e_drag / q == pytest.approx(cd, rel=1e-12)
     assert f[0] == 0.0  # no spanwise force
+
+
+def test_elastic_twist_and_bending_rate_change_the_section_flow():
+    """A section twisted by tau sees the flow as an untwisted one whose velocity is turned by -tau; a
+    section bending at wdot sees its normal velocity raised by wdot."""
+    U, a, tau = 2.0, math.radians(30), math.radians(8)
+    v = np.array([0.0, U * math.cos(a), -U * math.sin(a)])
+    twisted = strip_force(v, twist=tau)
+    turn = np.array([[1, 0, 0], [0, math.cos(tau), math.sin(tau)], [0, -math.sin(tau), math.cos(tau)]])
+    untwisted = strip_force(turn @ v)  # velocity in the twisted section axes
+    np.testing.assert_allclose(twisted, turn.T @ untwisted, rtol=1e-12, atol=1e-15)
+    bending = strip_force(v, normal_rate=0.3)
+    np.testing.assert_allclose(bending, strip_force(v + np.array([0.0, 0.0, 0.3])), rtol=1e-12)
 
 
 def test_published_table_values_at_45_deg():

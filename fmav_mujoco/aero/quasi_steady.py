@@ -126,7 +126,7 @@ def wing_accelerations(xpos, xmat, cvel, xaxis, qvel, jnt, dof, qdd_ref, wing_bo
 
 
 @njit(cache=True, fastmath=False)
-def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geom, rho, acc,
+def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geom, rho, acc, flex,
                   strip_out, wing_out):
     """Quasi-steady loads of both wings for one step; returns False on a non-finite result.
 
@@ -134,8 +134,10 @@ def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geo
     wing_body (n_wings,) body ids; root_body: id whose subtree_com is cvel's reference point;
     wind (3,) world air velocity, m/s; geom (n_wings, n, GEOM_COLUMNS) strip geometry in the wing
     frame; rho kg/m^3; acc (n_wings, 6) wing angular and hinge accelerations from
-    :func:`wing_accelerations` (world); strip_out (n_wings, n, STRIP_COLUMNS) and wing_out
-    (n_wings, WING_COLUMNS) are overwritten (world and wing frames, N and N m about the hinge).
+    :func:`wing_accelerations` (world); flex (n_wings, n, 3) elastic twist (rad, about the span),
+    normal deflection rate (m/s) and twist rate (rad/s) of each strip (zeros for a rigid wing);
+    strip_out (n_wings, n, STRIP_COLUMNS) and wing_out (n_wings, WING_COLUMNS) are overwritten
+    (world and wing frames, N and N m about the hinge).
     """
     com = subtree_com[root_body]
     ok = True
@@ -163,8 +165,15 @@ def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geo
             py = oy + R[3] * ax + R[4] * ay + R[5] * az
             pz = oz + R[6] * ax + R[7] * ay + R[8] * az
             vx, vy, vz = _point_velocity(px, py, pz, cv, com, wind)
-            uy = R[1] * vx + R[4] * vy + R[7] * vz
-            uz = R[2] * vx + R[5] * vy + R[8] * vz
+            # elastic wing: the section is twisted by tw about the span and moves normal at wd; work
+            # in the twisted section axes, rotate the forces back at the end
+            tw, wd, twd = flex[w, i, 0], flex[w, i, 1], flex[w, i, 2]
+            ct, st_ = math.cos(tw), math.sin(tw)
+            uy0 = R[1] * vx + R[4] * vy + R[7] * vz
+            uz0 = R[2] * vx + R[5] * vy + R[8] * vz + wd
+            uy = ct * uy0 + st_ * uz0
+            uz = -st_ * uy0 + ct * uz0
+            om_s = om_x + twd
             u2 = uy * uy + uz * uz
             u = math.sqrt(u2)
             fy = 0.0
@@ -188,7 +197,7 @@ def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geo
                 # rotational circulation about the pitch axis, measured from the leading (first) edge
                 lead = x0 if uy >= 0.0 else 1.0 - x0
                 sgn = 1.0 if uy >= 0.0 else -1.0
-                fz += math.pi * (0.75 - lead) * rho * u * om_x * sgn * c * c * dr
+                fz += math.pi * (0.75 - lead) * rho * u * om_s * sgn * c * c * dr
             # --- added mass from the mid-chord normal velocity
             mx_, my_, mz_ = g[G_MID], g[G_MID + 1], g[G_MID + 2]
             qx = ox + R[0] * mx_ + R[1] * my_ + R[2] * mz_
@@ -196,7 +205,7 @@ def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geo
             qz = oz + R[6] * mx_ + R[7] * my_ + R[8] * mz_
             wx_, wy_, wz_ = _point_velocity(qx, qy, qz, cv, com, wind)
             nx, ny, nz = R[2], R[5], R[8]
-            vn = nx * wx_ + ny * wy_ + nz * wz_
+            vn = -st_ * (R[1] * wx_ + R[4] * wy_ + R[7] * wz_) + ct * (nx * wx_ + ny * wy_ + nz * wz_ + wd)
             # dVn/dt = a . n + v . (omega x n), a = a_hinge + alpha x r + omega x (omega x r)
             rx, ry, rz = qx - ox, qy - oy, qz - oz
             al = acc[w]
@@ -212,8 +221,12 @@ def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geo
             onz = wx * ny - wy * nx
             dvn = ax_ * nx + ay_ * ny + az_ * nz + wx_ * onx + wy_ * ony + wz_ * onz
             ma = rho * math.pi * 0.25 * c * c * dr
-            amy = ma * vn * om_x
-            amz = -ma * dvn
+            amy_s = ma * vn * om_s
+            amz_s = -ma * dvn
+            # back from the twisted section axes to the wing frame
+            fy, fz = ct * fy - st_ * fz, st_ * fy + ct * fz
+            amy = ct * amy_s - st_ * amz_s
+            amz = st_ * amy_s + ct * amz_s
             # --- to world, moments about the hinge
             qcx, qcy, qcz = g[G_QC], g[G_QC + 1], g[G_QC + 2]
             cx = ox + R[0] * qcx + R[1] * qcy + R[2] * qcz
@@ -258,10 +271,10 @@ def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geo
 
 @njit(cache=True, fastmath=False)
 def qs_step(xpos, xmat, cvel, xaxis, qvel, qacc, subtree_com, jnt, dof, qdd_ref, wing_body, base_body, base_dof,
-            root_body, wind, geom, rho, acc, strip_out, wing_out):
+            root_body, wind, geom, rho, acc, flex, strip_out, wing_out):
     """One quasi-steady step: wing accelerations, then strip and wing loads (one numba call)."""
     wing_accelerations(xpos, xmat, cvel, xaxis, qvel, jnt, dof, qdd_ref, wing_body, base_body, base_dof, qacc, acc)
-    return qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geom, rho, acc,
+    return qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geom, rho, acc, flex,
                          strip_out, wing_out)
 
 
@@ -294,5 +307,5 @@ class QuasiSteadyAero:
         v = sim.views
         return qs_step(v.xpos, v.xmat, v.cvel, v.xaxis, v.qvel, v.qacc, v.subtree_com, sim.wing_joint_ids,
                        sim.wing_dof_ids, sim.reference_qdd, sim.wing_body_ids, sim.base_body_id, sim.base_dof,
-                       sim.root_body_id, sim.wind_world, self._geom, self._rho, self._acc,
+                       sim.root_body_id, sim.wind_world, self._geom, self._rho, self._acc, sim.strip_flex,
                        sim.loads.strip_array, sim.loads.wing_array)

@@ -62,6 +62,7 @@ class TrimResult:
     wing_length: float
     evaluations: int
     aero: str = "quasi_steady"
+    structure: object = None
     derivatives: np.ndarray | None = field(default=None)
     speed_derivatives: np.ndarray | None = field(default=None)
     rate_derivatives: np.ndarray | None = field(default=None)
@@ -129,6 +130,7 @@ def trim(
     tolerance: float = 0.002,
     n_strips: int | None = None,
     progress=None,
+    structure=None,
 ) -> TrimResult:
     """Solve for hover trim with the body clamped.
 
@@ -140,6 +142,7 @@ def trim(
         bounds: {name: (lo, hi)} in SI overriding TRIM_PARAMETERS.
         tolerance: acceptable residual norm; larger raises :class:`TrimError`.
         progress: optional callable(str) for progress messages.
+        structure: None/"rigid" or "flexible" (see :class:`~fmav_mujoco.sim.Simulator`).
     """
     vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
     if not vehicle.free:
@@ -154,7 +157,7 @@ def trim(
     bnds.update({k: v for k, v in (bounds or {}).items() if k in bnds})
     lo = np.array([bnds[k][0] for k in parameters])
     hi = np.array([bnds[k][1] for k in parameters])
-    sim = Simulator(vehicle, aero=aero, kinematics=kin, clamp_body=True, n_strips=n_strips)
+    sim = Simulator(vehicle, aero=aero, kinematics=kin, clamp_body=True, n_strips=n_strips, structure=structure)
     weight = vehicle.weight
     R = vehicle.planform.length
     evals = 0
@@ -194,7 +197,7 @@ def trim(
         )
     return TrimResult(kinematics=best, parameters=dict(zip(parameters, map(float, sol.x))), mean_force=f,
                       mean_moment=m, weight=weight, wing_length=R, evaluations=evals + 1,
-                      aero=getattr(sim.aero, "name", str(aero)))
+                      aero=getattr(sim.aero, "name", str(aero)), structure=structure)
 
 
 def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav", step: float = math.radians(2.0),
@@ -208,7 +211,8 @@ def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav",
     """
     vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
     base = result.kinematics
-    sim = Simulator(vehicle, aero=aero or result.aero, kinematics=base.replace(), clamp_body=True)
+    sim = Simulator(vehicle, aero=aero or result.aero, kinematics=base.replace(), clamp_body=True,
+                    structure=result.structure)
     steps = {"thrust": step, "roll": step, "pitch": step, "yaw": 0.02}
     out = np.zeros((4, 4))
     for j, ch in enumerate(CHANNELS):
@@ -229,7 +233,7 @@ def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav",
             twist = np.zeros(6)
             twist[j] = sgn * (dv if j < 3 else dw)
             s2 = Simulator(vehicle, aero=aero or result.aero, kinematics=base.replace(), clamp_body=True,
-                           body_twist=twist)
+                           body_twist=twist, structure=result.structure)
             cols.append(_moment_body(s2))
         col = (cols[0] - cols[1]) / (2 * (dv if j < 3 else dw))
         if j < 3:

@@ -1,0 +1,167 @@
+"""The flexible wing in the flight loop: one lumped beam per wing, stepped with the physics step.
+
+Each wing carries a :class:`~fmav_mujoco.structure.beam.LumpedBeam` along its span (wing frame x, the
+elastic axis being the pitch axis y = 0), with bending w (along the wing-frame z) and twist (about x).
+Every physics step, after the aerodynamic tier:
+
+1. the applied (rigid-body inertial) load F1 comes from the wing's angular velocity and acceleration and
+   its hinge acceleration (MuJoCo's body velocities, not angle rates), the aerodynamic load A from the
+   strips' wing-frame normal forces and moments about the elastic axis, distributed to the lumps by
+   the tributary rule;
+2. generalised-alpha advances M a + C v + K d = F1 + A (modal damping);
+3. the strips' elastic twist, normal velocity and twist rate (interpolated from the lumps) go to the
+   aerodynamic tier for the next step (a staggered hand-off: the elastic motion enters the
+   aerodynamics through velocities and incidence only, not through an added-mass term, so it is stable);
+4. the aerodynamic loads of the deflected wing go to MuJoCo as for a rigid wing (the rigid-body part of
+   the wing's inertia is MuJoCo's own). The elastic motion's own inertial reaction -M a is **not** fed
+   back: handed over explicitly it couples two equal masses (the MuJoCo wing and its lumps) and diverged
+   within a wingbeat in every test; it averages out over a periodic wingbeat, and feeding it back needs
+   a strongly coupled step (:class:`~fmav_mujoco.structure.aeroelastic.AitkenCoupler` with MuJoCo state
+   restore), which is future work.
+
+The seed's force split (Eqn 3 with its double dots restored) is kept per step: F1 (applied), F2 =
+m (w'' - (p^2 + q^2) w) (elastic response) and A (aerodynamic), summed over the lumps of each wing, with
+their progressive RMS F_rms(t) = sqrt((1/t) int |F|^2). Rotational stiffening is left out of the
+stepped matrices (it is a few per cent at FMAV flapping rates; ``rotating_stiffness`` gives it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..aero.quasi_steady import S_FORCE_WING, S_MOMENT_WORLD, wing_accelerations
+from .beam import LumpedBeam
+from .inertial import applied_inertial_load
+from .integrators import GeneralizedAlpha, modal_damping
+
+__all__ = ["WingStructure", "FlexibleWings"]
+
+
+@dataclass(frozen=True)
+class WingStructure:
+    """Structural properties of a wing (SI).
+
+    ei_root: flexural rigidity at the root, N m^2; ei_decay: EI(x) = ei_root exp(-ei_decay x / R);
+    gj_root, gj_decay: the same for the torsional rigidity; lumps: n; damping: modal damping ratio;
+    rho_inf: generalised-alpha spectral radius.
+    """
+
+    ei_root: float
+    gj_root: float
+    ei_decay: float = 0.0
+    gj_decay: float = 0.0
+    lumps: int = 20
+    damping: float = 0.03
+    rho_inf: float = 0.9
+
+    def scaled(self, stiffness: float) -> "WingStructure":
+        """The same wing with EI and GJ multiplied by ``stiffness``."""
+        return WingStructure(self.ei_root * stiffness, self.gj_root * stiffness, self.ei_decay, self.gj_decay,
+                             self.lumps, self.damping, self.rho_inf)
+
+
+def wing_beam(planform, wing_mass: float, props: WingStructure) -> LumpedBeam:
+    """The lumped beam of a uniform-density plate wing of this planform (elastic axis at y = 0)."""
+    R = planform.length
+    rho_a = wing_mass / planform.area
+
+    def chord_bounds(x):
+        lo, hi = planform._span_interval(np.atleast_1d(x))
+        return lo[0], hi[0]
+
+    def mu(x):
+        lo, hi = chord_bounds(x)
+        return max(rho_a * (hi - lo), 1e-12 * wing_mass / R)
+
+    def ip(x):
+        lo, hi = chord_bounds(x)
+        return max(rho_a * (hi**3 - lo**3) / 3.0, 1e-12 * wing_mass * R)
+
+    def e(x):
+        lo, hi = chord_bounds(x)
+        return -0.5 * (hi + lo)  # centroid aft of the elastic axis (y toward the leading edge)
+
+    return LumpedBeam(R, props.lumps, lambda x: props.ei_root * math.exp(-props.ei_decay * x / R), mu,
+                      gj=lambda x: props.gj_root * math.exp(-props.gj_decay * x / R), ip=ip, e=e)
+
+
+class FlexibleWings:
+    """The structure tier behind the simulator's interface (``bind``, ``reset``, ``step``)."""
+
+    name = "flexible"
+
+    def __init__(self, props: WingStructure) -> None:
+        self.props = props
+
+    def bind(self, sim) -> None:
+        self.beam = wing_beam(sim.vehicle.planform, sim.vehicle.wing_mass, self.props)
+        b = self.beam
+        n = b.n
+        self.M, self.K = b.coupled_matrices()
+        self.C = modal_damping(self.M, self.K, self.props.damping)
+        self.integ = GeneralizedAlpha(self.M, self.K, self.C, h=sim.dt, rho_inf=self.props.rho_inf)
+        nw = len(sim.sides)
+        self.d = np.zeros((nw, 2 * n))
+        self.v = np.zeros((nw, 2 * n))
+        self.a = np.zeros((nw, 2 * n))
+        self.F_prev = np.zeros((nw, 2 * n))
+        self._acc = np.zeros((nw, 6))
+        self._strip_r = sim.strips.radius
+        self._nodes = np.concatenate([[0.0], b.x])
+        self.split = np.zeros((nw, 3))  # F1, F2, A summed over the lumps (N, wing-frame z), this step
+        self._sq = np.zeros((nw, 3))
+        self.time = 0.0
+        self.modes_hz = b.bending_modes().hz[:3], b.torsion_modes().hz[:3]
+
+    def reset(self) -> None:
+        for arr in (self.d, self.v, self.a, self.F_prev, self.split, self._sq):
+            arr[:] = 0.0
+        self.time = 0.0
+
+    @property
+    def rms(self) -> np.ndarray:
+        """(n_wings, 3) progressive RMS of F1, F2, A since the reset, N."""
+        return np.sqrt(self._sq / max(self.time, 1e-300))
+
+    def tip_deflection(self) -> np.ndarray:
+        """(n_wings,) bending deflection at the tip, m (wing-frame z)."""
+        return self.d[:, self.beam.n - 1].copy()
+
+    def step(self, sim) -> bool:
+        d_ = sim.data
+        b = self.beam
+        n = b.n
+        v = sim.views
+        wing_accelerations(v.xpos, v.xmat, v.cvel, v.xaxis, v.qvel, sim.wing_joint_ids, sim.wing_dof_ids,
+                           sim.reference_qdd, sim.wing_body_ids, sim.base_body_id, sim.base_dof, v.qacc, self._acc)
+        strips = sim.loads.strip_array
+        ok = True
+        for w in range(len(sim.sides)):
+            body = sim.wing_body_ids[w]
+            R = d_.xmat[body].reshape(3, 3)
+            omega = R.T @ d_.cvel[body, 0:3]
+            alpha = R.T @ self._acc[w, 0:3]
+            a_hinge = R.T @ self._acc[w, 3:6]
+            f1 = applied_inertial_load(b, omega, alpha, a_hinge)
+            fz = strips[w, :, S_FORCE_WING + 2]
+            m_axis = (strips[w, :, S_MOMENT_WORLD:S_MOMENT_WORLD + 3] @ R)[:, 0]  # about the span (elastic axis)
+            a_bend = b.tributary_loads(self._strip_r, fz)
+            a_tors = b.tributary_loads(self._strip_r, m_axis)
+            F = np.concatenate([f1 + a_bend, -b.e * f1 + a_tors])
+            self.d[w], self.v[w], self.a[w] = self.integ.step(self.d[w], self.v[w], self.a[w], F, self.F_prev[w])
+            self.F_prev[w] = F
+            # strips: twist, normal velocity and twist rate from the lumps (zero at the clamped root)
+            sim.strip_flex[w, :, 0] = np.interp(self._strip_r, self._nodes, np.concatenate([[0.0], self.d[w, n:]]))
+            sim.strip_flex[w, :, 1] = np.interp(self._strip_r, self._nodes, np.concatenate([[0.0], self.v[w, :n]]))
+            sim.strip_flex[w, :, 2] = np.interp(self._strip_r, self._nodes, np.concatenate([[0.0], self.v[w, n:]]))
+            p, q, _ = omega
+            f2 = b.masses * (self.a[w, :n] - (p * p + q * q) * self.d[w, :n])
+            self.split[w] = (f1.sum(), f2.sum(), a_bend.sum())
+            if not np.all(np.isfinite(self.d[w])):
+                ok = False
+        self._sq += self.split**2 * sim.dt
+        self.time += sim.dt
+        return ok

@@ -1,0 +1,48 @@
+"""The flexible wing in the loop: stiff limit equals the rigid wing; the default FMAV hovers flexibly."""
+
+import numpy as np
+import pytest
+
+from fmav_mujoco import Simulator
+from fmav_mujoco.control.trim import measure_wrench
+from fmav_mujoco.hover import fly_hover
+from fmav_mujoco.structure.wing import FlexibleWings
+
+
+def test_stiff_flexible_wing_matches_the_rigid_wing(fmav):
+    kin = fmav.default_kinematics
+    rigid = measure_wrench(Simulator(fmav, clamp_body=True, kinematics=kin), wingbeats=2)[0]
+    stiff = Simulator(fmav, clamp_body=True, kinematics=kin, structure=FlexibleWings(fmav.structure.scaled(1000.0)))
+    flexed = measure_wrench(stiff, wingbeats=2, settle=2)[0]
+    assert flexed[2] == pytest.approx(rigid[2], rel=0.01)
+    assert np.abs(stiff.structure.tip_deflection()).max() < 1e-5
+
+
+def test_default_wing_deflects_and_its_loads_split(fmav):
+    sim = Simulator(fmav, clamp_body=True, structure="flexible")
+    sim.step(4 * sim.steps_per_wingbeat)
+    tip = sim.structure.tip_deflection()
+    assert 1e-4 < np.abs(tip).max() < 0.1 * fmav.planform.length
+    assert tip[0] == pytest.approx(-tip[1], rel=1e-6)  # mirror-image wings (mirror-image frames)
+    f1, f2, a = sim.structure.rms[0]
+    assert f1 > 0 and f2 > 0 and a > 0
+    # the aerodynamic part of the split is the strips' wing-normal load distributed to the lumps; a strip
+    # inboard of the first lump shares its load with the clamp in proportion to its distance
+    fz = sim.loads.strip_array[0, :, 8]
+    r, x1 = sim.strips.radius, sim.structure.beam.x[0]
+    clamp = np.sum(np.where(r < x1, (1 - r / x1) * fz, 0.0))
+    assert sim.structure.split[0, 2] + clamp == pytest.approx(fz.sum(), rel=1e-9)
+
+
+def test_flexible_hover_two_seconds(fmav):
+    res = fly_hover(fmav, duration=2.0, structure="flexible")
+    sim = res.sim
+    assert np.all(np.isfinite(sim.data.qpos)) and sim.warnings() == {}
+    assert res.max_deviation < fmav.planform.length
+    assert res.mean_lift_over_weight == pytest.approx(1.0, abs=0.02)
+    assert np.all(np.isfinite(sim.structure.d))
+
+
+def test_unknown_structure_is_refused(fmav):
+    with pytest.raises(ValueError, match="structure"):
+        Simulator(fmav, structure="elastic")
