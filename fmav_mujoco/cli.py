@@ -108,6 +108,16 @@ def cmd_validate(args: argparse.Namespace) -> int:
     raise ValueError(f"unknown validation suite {args.suite!r}; available: section, beam")
 
 
+def cmd_experiment(args: argparse.Namespace) -> int:
+    if args.name == "inertia-vs-aero":
+        from .experiments.inertia_vs_aero import run_inertia_vs_aero
+
+        res = run_inertia_vs_aero(args.out_dir, vehicle=args.vehicle, wingbeats=args.wingbeats, progress=_print)
+        _print(f"wrote {res['path']}")
+        return 0
+    raise ValueError(f"unknown experiment {args.name!r}; available: inertia-vs-aero")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fmav", description="fmav-mujoco: flapping-wing MAV simulator")
     sub = p.add_subparsers(dest="command", required=True)
@@ -131,6 +141,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="section: the 2-D point-vortex model; beam: the lumped wing beam")
     v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .)")
     v.set_defaults(func=cmd_validate)
+    x = sub.add_parser("experiment", help="scripted experiments")
+    x.add_argument("name", choices=["inertia-vs-aero"], help="inertia-vs-aero: the seed's Figure 6")
+    x.add_argument("--vehicle", default="hoverfly", help="preset with a wing structure (default hoverfly)")
+    x.add_argument("--wingbeats", type=int, default=2)
+    x.add_argument("--out-dir", default=".")
+    x.set_defaults(func=cmd_experiment)
     return p
 
 

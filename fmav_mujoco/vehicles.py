@@ -27,7 +27,7 @@ from .planform import Planform
 __all__ = ["VehicleSpec", "VehicleError", "load", "PRESETS", "wing_inertial"]
 
 #: preset name -> file in fmav_mujoco.models
-PRESETS = {"fmav": "scene.xml", "robofly": "robofly.xml"}
+PRESETS = {"fmav": "scene.xml", "robofly": "robofly.xml", "hoverfly": "hoverfly.xml"}
 SIDES = ("left", "right")
 JOINTS = ("stroke", "deviation", "pitch")
 _REQUIRED = ("fluid_density", "wing_length", "wing_aspect_ratio", "wing_r2_hat", "wing_pitch_axis", "wing_mass",

@@ -4,6 +4,8 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+import pytest
 from rerun.chunk import RrdReader
 
 from fmav_mujoco import cli
@@ -61,3 +63,14 @@ def test_validate_beam_writes_its_figure(tmp_path, capsys):
     assert cli.main(["validate", "beam", "--out-dir", str(tmp_path)]) == 0
     assert (tmp_path / "beam_frequencies.png").stat().st_size > 10_000
     assert "beam n = 20" in capsys.readouterr().out
+
+
+def test_inertia_vs_aero_experiment(tmp_path, capsys):
+    from fmav_mujoco.experiments.inertia_vs_aero import progressive_rms
+
+    # the progressive RMS of a sinusoid tends to amplitude / sqrt(2)
+    t = np.linspace(1e-4, 50.0, 500001)
+    assert progressive_rms(t, 3.0 * np.sin(2 * np.pi * t))[-1] == pytest.approx(3.0 / np.sqrt(2), rel=1e-3)
+    assert cli.main(["experiment", "inertia-vs-aero", "--out-dir", str(tmp_path)]) == 0
+    assert (tmp_path / "inertia_vs_aero.png").stat().st_size > 10_000
+    assert "F1_rms/A_rms" in capsys.readouterr().out

@@ -1,0 +1,1 @@
+"""Scripted experiments (the seed's studies): runs that produce figures and numbers."""
