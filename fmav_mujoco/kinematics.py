@@ -457,6 +457,34 @@ def _wing_from_kwargs(kw: dict) -> WingStroke:
     return WingStroke(**out)
 
 
+def fourier_fit(phase: np.ndarray, values: np.ndarray, n_harmonics: int) -> tuple[np.ndarray, float]:
+    """Least-squares Fourier series in the phase (cycles) of each column of values (N, k).
+
+    Returns (coefficients (2 n + 1, k) ordered a0, a1, b1, a2, b2, ..., RMS residual of the fit).
+    """
+    cols = [np.ones_like(phase)]
+    for k in range(1, n_harmonics + 1):
+        cols += [np.cos(2 * np.pi * k * phase), np.sin(2 * np.pi * k * phase)]
+    basis = np.stack(cols, axis=1)
+    coef, *_ = np.linalg.lstsq(basis, values, rcond=None)
+    return coef, float(np.sqrt(np.mean((basis @ coef - values) ** 2)))
+
+
+def fourier_series(coef: np.ndarray, phase: float, rate: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Value, time derivative and second derivative of a :func:`fourier_fit` series at a phase (cycles),
+    for a phase rate (cycles/s)."""
+    nh = (coef.shape[0] - 1) // 2
+    k = np.arange(1, nh + 1)
+    ang = 2 * np.pi * k * phase
+    a, b = coef[1::2], coef[2::2]
+    w = 2 * np.pi * k * rate
+    c, s_ = np.cos(ang)[:, None], np.sin(ang)[:, None]
+    val = coef[0] + (a * c + b * s_).sum(axis=0)
+    d1 = (w[:, None] * (-a * s_ + b * c)).sum(axis=0)
+    d2 = (-(w**2)[:, None] * (a * c + b * s_)).sum(axis=0)
+    return val, d1, d2
+
+
 class MeasuredKinematics(Kinematics):
     """Measured periodic kinematics from a table, fitted by a Fourier series in the wingbeat phase.
 
@@ -498,15 +526,9 @@ class MeasuredKinematics(Kinematics):
             period = (t[-1] - t[0]) + float(np.mean(dt))
         period = _check("period", period, 0.0, 1e3, lo_open=True, unit=" s")
         super().__init__(1.0 / period)
-        phase = (t - t[0]) / period
-        cols = [np.ones_like(phase)]
-        for k in range(1, n_harmonics + 1):
-            cols += [np.cos(2 * np.pi * k * phase), np.sin(2 * np.pi * k * phase)]
-        basis = np.stack(cols, axis=1)
-        coef, *_ = np.linalg.lstsq(basis, angles.reshape(t.size, 6), rcond=None)
+        coef, self.fit_rms = fourier_fit((t - t[0]) / period, angles.reshape(t.size, 6), n_harmonics)
         self.coef = np.ascontiguousarray(coef.T.reshape(2, 3, 2 * n_harmonics + 1))
         self.t0 = float(t[0])
-        self.fit_rms = float(np.sqrt(np.mean((basis @ coef - angles.reshape(t.size, 6)) ** 2)))
 
     @classmethod
     def from_csv(cls, path, n_harmonics: int = 8, angle_unit: str = "deg", period: float | None = None):

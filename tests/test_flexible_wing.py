@@ -46,3 +46,46 @@ def test_flexible_hover_two_seconds(fmav):
 def test_unknown_structure_is_refused(fmav):
     with pytest.raises(ValueError, match="structure"):
         Simulator(fmav, structure="elastic")
+
+
+def test_analytic_mode_reproduces_the_predictive_split(fmav):
+    """Deflections recorded from the predictive beam model, fed back as 'measured' tables, give the same
+    F1, F2 and A (the seed's analytic mode checked against its predictive mode)."""
+    from fmav_mujoco.structure.wing import PrescribedDeflection
+
+    n = fmav.structure.lumps
+    pred = Simulator(fmav, clamp_body=True, structure="flexible")
+    spw = pred.steps_per_wingbeat
+    pred.step(5 * spw)  # transients have decayed (first mode ~205 Hz, 3 % damping)
+    t, bend, tw, split_p = [], [], [], []
+    for _ in range(spw):
+        pred.step()
+        t.append(pred.time)
+        bend.append(pred.structure.d[0, :n].copy())
+        tw.append(pred.structure.d[0, n:].copy())
+        split_p.append(pred.structure.split[0].copy())
+    period = spw * pred.dt
+    ana = Simulator(fmav, clamp_body=True,
+                    structure=PrescribedDeflection(fmav.structure, t, bend, tw, n_harmonics=80, period=period))
+    ana.step(5 * spw)
+    split_a = []
+    for _ in range(spw):
+        ana.step()
+        split_a.append(ana.structure.split[0].copy())
+    split_p, split_a = np.array(split_p), np.array(split_a)
+    # F1 differs only through the servo tracking, which the slightly different aero loads perturb
+    for k, tol in ((0, 0.01), (1, 0.05), (2, 0.02)):
+        err = np.sqrt(np.mean((split_a[:, k] - split_p[:, k]) ** 2)) / np.sqrt(np.mean(split_p[:, k] ** 2))
+        assert err < tol, (k, err)
+
+
+def test_prescribed_deflection_rejects_bad_tables(fmav):
+    from fmav_mujoco.structure.wing import PrescribedDeflection
+
+    t = np.linspace(0, 0.04, 50, endpoint=False)
+    with pytest.raises(ValueError, match="shape"):
+        PrescribedDeflection(fmav.structure, t, np.zeros((50, 3)))
+    bad = t.copy()
+    bad[10] = bad[9]
+    with pytest.raises(ValueError, match="increasing"):
+        PrescribedDeflection(fmav.structure, bad, np.zeros((50, fmav.structure.lumps)))

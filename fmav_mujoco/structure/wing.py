@@ -37,7 +37,7 @@ from .beam import LumpedBeam
 from .inertial import applied_inertial_load
 from .integrators import GeneralizedAlpha, modal_damping
 
-__all__ = ["WingStructure", "FlexibleWings"]
+__all__ = ["WingStructure", "FlexibleWings", "PrescribedDeflection", "wing_beam"]
 
 
 @dataclass(frozen=True)
@@ -130,38 +130,105 @@ class FlexibleWings:
         """(n_wings,) bending deflection at the tip, m (wing-frame z)."""
         return self.d[:, self.beam.n - 1].copy()
 
-    def step(self, sim) -> bool:
-        d_ = sim.data
+    def _wing_state(self, sim, w: int):
+        """(R, omega, f1, a_bend, a_tors) of wing w: frame, wing-frame angular velocity, applied and
+        aerodynamic lump loads (N, N m)."""
         b = self.beam
-        n = b.n
+        d_ = sim.data
+        body = sim.wing_body_ids[w]
+        R = d_.xmat[body].reshape(3, 3)
+        omega = R.T @ d_.cvel[body, 0:3]
+        alpha = R.T @ self._acc[w, 0:3]
+        a_hinge = R.T @ self._acc[w, 3:6]
+        f1 = applied_inertial_load(b, omega, alpha, a_hinge)
+        strips = sim.loads.strip_array
+        fz = strips[w, :, S_FORCE_WING + 2]
+        m_axis = (strips[w, :, S_MOMENT_WORLD:S_MOMENT_WORLD + 3] @ R)[:, 0]  # about the span (elastic axis)
+        return R, omega, f1, b.tributary_loads(self._strip_r, fz), b.tributary_loads(self._strip_r, m_axis)
+
+    def _hand_over(self, sim, w: int, omega, f1, a_bend) -> None:
+        """Strip twist, normal velocity and twist rate for the aerodynamics; the load split of this step."""
+        n = self.beam.n
+        zero = np.zeros(1)
+        sim.strip_flex[w, :, 0] = np.interp(self._strip_r, self._nodes, np.concatenate([zero, self.d[w, n:]]))
+        sim.strip_flex[w, :, 1] = np.interp(self._strip_r, self._nodes, np.concatenate([zero, self.v[w, :n]]))
+        sim.strip_flex[w, :, 2] = np.interp(self._strip_r, self._nodes, np.concatenate([zero, self.v[w, n:]]))
+        p, q, _ = omega
+        f2 = self.beam.masses * (self.a[w, :n] - (p * p + q * q) * self.d[w, :n])
+        self.split[w] = (f1.sum(), f2.sum(), a_bend.sum())
+
+    def _accelerations(self, sim) -> None:
         v = sim.views
         wing_accelerations(v.xpos, v.xmat, v.cvel, v.xaxis, v.qvel, sim.wing_joint_ids, sim.wing_dof_ids,
                            sim.reference_qdd, sim.wing_body_ids, sim.base_body_id, sim.base_dof, v.qacc, self._acc)
-        strips = sim.loads.strip_array
-        ok = True
+
+    def step(self, sim) -> bool:
+        self._accelerations(sim)
+        b = self.beam
         for w in range(len(sim.sides)):
-            body = sim.wing_body_ids[w]
-            R = d_.xmat[body].reshape(3, 3)
-            omega = R.T @ d_.cvel[body, 0:3]
-            alpha = R.T @ self._acc[w, 0:3]
-            a_hinge = R.T @ self._acc[w, 3:6]
-            f1 = applied_inertial_load(b, omega, alpha, a_hinge)
-            fz = strips[w, :, S_FORCE_WING + 2]
-            m_axis = (strips[w, :, S_MOMENT_WORLD:S_MOMENT_WORLD + 3] @ R)[:, 0]  # about the span (elastic axis)
-            a_bend = b.tributary_loads(self._strip_r, fz)
-            a_tors = b.tributary_loads(self._strip_r, m_axis)
+            R, omega, f1, a_bend, a_tors = self._wing_state(sim, w)
             F = np.concatenate([f1 + a_bend, -b.e * f1 + a_tors])
             self.d[w], self.v[w], self.a[w] = self.integ.step(self.d[w], self.v[w], self.a[w], F, self.F_prev[w])
             self.F_prev[w] = F
-            # strips: twist, normal velocity and twist rate from the lumps (zero at the clamped root)
-            sim.strip_flex[w, :, 0] = np.interp(self._strip_r, self._nodes, np.concatenate([[0.0], self.d[w, n:]]))
-            sim.strip_flex[w, :, 1] = np.interp(self._strip_r, self._nodes, np.concatenate([[0.0], self.v[w, :n]]))
-            sim.strip_flex[w, :, 2] = np.interp(self._strip_r, self._nodes, np.concatenate([[0.0], self.v[w, n:]]))
-            p, q, _ = omega
-            f2 = b.masses * (self.a[w, :n] - (p * p + q * q) * self.d[w, :n])
-            self.split[w] = (f1.sum(), f2.sum(), a_bend.sum())
-            if not np.all(np.isfinite(self.d[w])):
-                ok = False
+            self._hand_over(sim, w, omega, f1, a_bend)
         self._sq += self.split**2 * sim.dt
         self.time += sim.dt
-        return ok
+        return bool(np.all(np.isfinite(self.d)))
+
+
+class PrescribedDeflection(FlexibleWings):
+    """The seed's analytic mode: measured lump deflections drive the wing shape instead of the beam model.
+
+    Args:
+        props: the wing structure (for the lump layout and masses; stiffness is not used).
+        t: (N,) sample times of the table, s, strictly increasing (one period or whole periods).
+        bending: (N, n) measured bending deflection of the left wing at the lumps, m (wing-frame z); the
+            right wing gets the mirror image (its frame is mirrored, so the signs flip).
+        twist: optional (N, n) measured twist at the lumps, rad (left wing; mirrored likewise).
+        n_harmonics: Fourier harmonics of the periodic fit (rates and accelerations are analytic).
+        period: s; default the table's span plus one sample interval.
+
+    F1 follows from the (measured) kinematics through MuJoCo's wing motion, F2 = m (w'' - (p^2 + q^2) w)
+    from the fitted deflections, A from the aerodynamic tier for the deflected shape.
+    """
+
+    name = "prescribed"
+
+    def __init__(self, props: WingStructure, t, bending, twist=None, n_harmonics: int = 10,
+                 period: float | None = None) -> None:
+        super().__init__(props)
+        from ..kinematics import fourier_fit
+
+        t = np.asarray(t, dtype=float)
+        bending = np.asarray(bending, dtype=float)
+        if t.ndim != 1 or t.size < 2 * n_harmonics + 1:
+            raise ValueError(f"t must be 1-D with at least {2 * n_harmonics + 1} samples for {n_harmonics} harmonics")
+        if np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
+            raise ValueError("time column must be finite and strictly increasing")
+        if bending.shape != (t.size, props.lumps):
+            raise ValueError(f"bending must have shape ({t.size}, {props.lumps}) (samples x lumps), got {bending.shape}")
+        twist = np.zeros_like(bending) if twist is None else np.asarray(twist, dtype=float)
+        if twist.shape != bending.shape:
+            raise ValueError(f"twist must have the shape of bending {bending.shape}, got {twist.shape}")
+        if not (np.all(np.isfinite(bending)) and np.all(np.isfinite(twist))):
+            raise ValueError("deflection tables contain NaN or infinite values")
+        self.period = float(period) if period is not None else float(t[-1] - t[0] + np.mean(np.diff(t)))
+        self.t0 = float(t[0])
+        self.coef, self.fit_rms = fourier_fit((t - self.t0) / self.period, np.hstack([bending, twist]), n_harmonics)
+
+    def step(self, sim) -> bool:
+        from ..kinematics import fourier_series
+
+        self._accelerations(sim)
+        # like the beam integrator, produce the state at the end of this step (the aerodynamics of the
+        # next step see it)
+        t_end = sim.time + sim.dt
+        val, d1, d2 = fourier_series(self.coef, (t_end - self.t0) / self.period, 1.0 / self.period)
+        for w, side in enumerate(sim.sides):
+            sign = 1.0 if side == "left" else -1.0
+            self.d[w], self.v[w], self.a[w] = sign * val, sign * d1, sign * d2
+            R, omega, f1, a_bend, a_tors = self._wing_state(sim, w)
+            self._hand_over(sim, w, omega, f1, a_bend)
+        self._sq += self.split**2 * sim.dt
+        self.time += sim.dt
+        return True
