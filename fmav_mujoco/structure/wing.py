@@ -31,6 +31,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..aero.quasi_steady import S_FORCE_WING, S_MOMENT_WORLD, wing_accelerations
 from .beam import LumpedBeam
@@ -88,6 +89,89 @@ def wing_beam(planform, wing_mass: float, props: WingStructure) -> LumpedBeam:
                       gj=lambda x: props.gj_root * math.exp(-props.gj_decay * x / R), ip=ip, e=e)
 
 
+@njit(cache=True, fastmath=False)
+def structure_step(xmat, cvel, wing_body, acc, strip_out, masses, x, e, to_lumps, to_strips, M, C, K, E, gen,
+                   d, v, a, f_prev, flex, split, work):
+    """One generalised-alpha step of every wing's beam, with its loads and hand-over (allocation-free).
+
+    xmat, cvel: MuJoCo arrays; acc (n_wings, 6) wing angular / hinge accelerations (world);
+    strip_out: the aero tier's strip array; masses, x, e (n,) lump masses (kg), span stations (m),
+    mass offsets (m); to_lumps (n, n_strips) tributary weights; to_strips (n_strips, n) interpolation
+    of lump values at the strips (zero at the root); M, C, K (2n, 2n); E the inverse of the
+    generalised-alpha effective matrix; gen = [h, beta, gamma, am, af]; d, v, a, f_prev (n_wings, 2n)
+    state (updated); flex (n_wings, n_strips, 3) and split (n_wings, 3) outputs; work (4, 2n) scratch.
+    """
+    n = masses.shape[0]
+    ns = to_strips.shape[0]
+    h, beta, gamma, am, af = gen[0], gen[1], gen[2], gen[3], gen[4]
+    dp, vp, rhs, F = work[0], work[1], work[2], work[3]
+    for w in range(wing_body.shape[0]):
+        R = xmat[wing_body[w]]
+        cw = cvel[wing_body[w]]
+        # wing-frame angular velocity (p, q, s), angular acceleration about y, hinge acceleration along z
+        p = R[0] * cw[0] + R[3] * cw[1] + R[6] * cw[2]
+        q = R[1] * cw[0] + R[4] * cw[1] + R[7] * cw[2]
+        sr = R[2] * cw[0] + R[5] * cw[1] + R[8] * cw[2]
+        qdot = R[1] * acc[w, 0] + R[4] * acc[w, 1] + R[7] * acc[w, 2]
+        az = R[2] * acc[w, 3] + R[5] * acc[w, 4] + R[8] * acc[w, 5]
+        f1_sum = 0.0
+        a_sum = 0.0
+        for i in range(n):
+            f1 = -masses[i] * (az + (p * sr - qdot) * x[i])
+            ab = 0.0
+            at = 0.0
+            for j in range(ns):
+                so = strip_out[w, j]
+                # moment of the strip about the span axis: (R^T m_world)_x
+                mx = R[0] * so[S_MOMENT_WORLD] + R[3] * so[S_MOMENT_WORLD + 1] + R[6] * so[S_MOMENT_WORLD + 2]
+                ab += to_lumps[i, j] * so[S_FORCE_WING + 2]
+                at += to_lumps[i, j] * mx
+            F[i] = f1 + ab
+            F[n + i] = -e[i] * f1 + at
+            f1_sum += f1
+            a_sum += ab
+        for k in range(2 * n):
+            dp[k] = d[w, k] + h * v[w, k] + (0.5 - beta) * h * h * a[w, k]
+            vp[k] = v[w, k] + (1.0 - gamma) * h * a[w, k]
+        for r in range(2 * n):
+            acc_r = (1.0 - af) * F[r] + af * f_prev[w, r]
+            for k in range(2 * n):
+                acc_r -= am * M[r, k] * a[w, k] + C[r, k] * ((1.0 - af) * vp[k] + af * v[w, k]) \
+                    + K[r, k] * ((1.0 - af) * dp[k] + af * d[w, k])
+            rhs[r] = acc_r
+        for r in range(2 * n):
+            an = 0.0
+            for k in range(2 * n):
+                an += E[r, k] * rhs[k]
+            a[w, r] = an
+        for k in range(2 * n):
+            d[w, k] = dp[k] + beta * h * h * a[w, k]
+            v[w, k] = vp[k] + gamma * h * a[w, k]
+            f_prev[w, k] = F[k]
+        f2_sum = 0.0
+        for i in range(n):
+            f2_sum += masses[i] * (a[w, i] - (p * p + q * q) * d[w, i])
+        for j in range(ns):
+            tw = 0.0
+            wd = 0.0
+            twd = 0.0
+            for i in range(n):
+                tw += to_strips[j, i] * d[w, n + i]
+                wd += to_strips[j, i] * v[w, i]
+                twd += to_strips[j, i] * v[w, n + i]
+            flex[w, j, 0] = tw
+            flex[w, j, 1] = wd
+            flex[w, j, 2] = twd
+        split[w, 0] = f1_sum
+        split[w, 1] = f2_sum
+        split[w, 2] = a_sum
+    for w in range(d.shape[0]):
+        for k in range(2 * n):
+            if not (d[w, k] == d[w, k]):
+                return False
+    return True
+
+
 class FlexibleWings:
     """The structure tier behind the simulator's interface (``bind``, ``reset``, ``step``)."""
 
@@ -115,6 +199,20 @@ class FlexibleWings:
         self._sq = np.zeros((nw, 3))
         self.time = 0.0
         self.modes_hz = b.bending_modes().hz[:3], b.torsion_modes().hz[:3]
+        # flat arrays for the numba step: tributary weights (strips -> lumps), interpolation (lumps ->
+        # strips), the inverse generalised-alpha matrix
+        ns = sim.strips.n
+        self._to_lumps = np.ascontiguousarray(np.column_stack([b.tributary_loads(self._strip_r, np.eye(ns)[j])
+                                                               for j in range(ns)]))
+        nodes = self._nodes
+        self._to_strips = np.ascontiguousarray(np.stack(
+            [np.interp(self._strip_r, nodes, np.concatenate([[0.0], np.eye(n)[i]])) for i in range(n)], axis=1))
+        g = self.integ
+        eff = (1 - g.am) * self.M + (1 - g.af) * g.gamma * g.h * self.C + (1 - g.af) * g.beta * g.h**2 * self.K
+        self._E = np.ascontiguousarray(np.linalg.inv(eff))
+        self._gen = np.array([g.h, g.beta, g.gamma, g.am, g.af])
+        self._work = np.zeros((4, 2 * n))
+        self._arrays = tuple(np.ascontiguousarray(x) for x in (b.masses, b.x, b.e, self.M, self.C, self.K))
 
     def reset(self) -> None:
         for arr in (self.d, self.v, self.a, self.F_prev, self.split, self._sq):
@@ -164,16 +262,14 @@ class FlexibleWings:
 
     def step(self, sim) -> bool:
         self._accelerations(sim)
-        b = self.beam
-        for w in range(len(sim.sides)):
-            R, omega, f1, a_bend, a_tors = self._wing_state(sim, w)
-            F = np.concatenate([f1 + a_bend, -b.e * f1 + a_tors])
-            self.d[w], self.v[w], self.a[w] = self.integ.step(self.d[w], self.v[w], self.a[w], F, self.F_prev[w])
-            self.F_prev[w] = F
-            self._hand_over(sim, w, omega, f1, a_bend)
+        v = sim.views
+        masses, x, e, M, C, K = self._arrays
+        ok = structure_step(v.xmat, v.cvel, sim.wing_body_ids, self._acc, sim.loads.strip_array, masses, x, e,
+                            self._to_lumps, self._to_strips, M, C, K, self._E, self._gen, self.d, self.v, self.a,
+                            self.F_prev, sim.strip_flex, self.split, self._work)
         self._sq += self.split**2 * sim.dt
         self.time += sim.dt
-        return bool(np.all(np.isfinite(self.d)))
+        return ok
 
 
 class PrescribedDeflection(FlexibleWings):
