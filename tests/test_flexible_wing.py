@@ -89,3 +89,37 @@ def test_prescribed_deflection_rejects_bad_tables(fmav):
     bad[10] = bad[9]
     with pytest.raises(ValueError, match="increasing"):
         PrescribedDeflection(fmav.structure, bad, np.zeros((50, fmav.structure.lumps)))
+
+
+def test_spinning_wing_settles_on_the_stiffened_static_deflection(fmav):
+    """The numba structure step with a steady spin s about the wing normal and a uniform normal load
+    settles on (K~ + K_G(s^2)) w = F, the rotating-beam statics (structure.md 5.3)."""
+    from fmav_mujoco.structure.inertial import rotating_stiffness
+    from fmav_mujoco.structure.integrators import GeneralizedAlpha, modal_damping
+    from fmav_mujoco.structure.wing import WingStructure, structure_step, wing_beam
+
+    props = WingStructure(ei_root=3e-3, gj_root=6e-4, ei_decay=2.0, gj_decay=2.0, damping=0.5)
+    b = wing_beam(fmav.planform, fmav.wing_mass, props)
+    n = b.n
+    M, K = b.coupled_matrices()
+    C = modal_damping(M, K, 0.5)
+    h = 2e-4
+    g = GeneralizedAlpha(M, K, C, h=h, rho_inf=0.9)
+    E = np.linalg.inv((1 - g.am) * M + (1 - g.af) * g.gamma * h * C + (1 - g.af) * g.beta * h * h * K)
+    spin = 400.0  # rad/s about the wing normal
+    xmat = np.eye(3).reshape(1, 9).repeat(2, axis=0)
+    cvel = np.zeros((2, 6))
+    cvel[1, 2] = spin
+    strips = np.zeros((1, n, 14))
+    strips[0, :, 8] = 1e-3  # N on each "strip", placed at the lumps themselves
+    to_lumps = np.eye(n)
+    d, v, a, fp = np.zeros((1, 2 * n)), np.zeros((1, 2 * n)), np.zeros((1, 2 * n)), np.zeros((1, 2 * n))
+    flex, split, work = np.zeros((1, n, 3)), np.zeros((1, 3)), np.zeros((4, 2 * n))
+    for _ in range(20000):
+        structure_step(xmat, cvel, np.array([1]), np.zeros((1, 6)), strips, b.masses, b.x, b.e, to_lumps,
+                       np.eye(n), M, C, K, E, np.array([g.h, g.beta, g.gamma, g.am, g.af]),
+                       b.centrifugal_tension(1.0), b.element_lengths, d, v, a, fp, flex, split, work)
+    expected = np.linalg.solve(b.K_tilde + rotating_stiffness(b, (0.0, 0.0, spin)), np.full(n, 1e-3))
+    np.testing.assert_allclose(d[0, :n], expected, rtol=1e-3)
+    plain = np.linalg.solve(b.K_tilde, np.full(n, 1e-3))
+    assert abs(expected[-1]) < 0.99 * abs(plain[-1])  # the spin really stiffens it

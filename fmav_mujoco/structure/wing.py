@@ -21,8 +21,8 @@ Every physics step, after the aerodynamic tier:
 
 The seed's force split (Eqn 3 with its double dots restored) is kept per step: F1 (applied), F2 =
 m (w'' - (p^2 + q^2) w) (elastic response) and A (aerodynamic), summed over the lumps of each wing, with
-their progressive RMS F_rms(t) = sqrt((1/t) int |F|^2). Rotational stiffening is left out of the
-stepped matrices (it is a few per cent at FMAV flapping rates; ``rotating_stiffness`` gives it).
+their progressive RMS F_rms(t) = sqrt((1/t) int |F|^2). The rotation's stiffness (centrifugal
+stiffening and softening) is included, as a load on the deflection at the start of each step.
 """
 
 from __future__ import annotations
@@ -91,15 +91,20 @@ def wing_beam(planform, wing_mass: float, props: WingStructure) -> LumpedBeam:
 
 @njit(cache=True, fastmath=False)
 def structure_step(xmat, cvel, wing_body, acc, strip_out, masses, x, e, to_lumps, to_strips, M, C, K, E, gen,
-                   d, v, a, f_prev, flex, split, work):
+                   tension_unit, elem_len, d, v, a, f_prev, flex, split, work):
     """One generalised-alpha step of every wing's beam, with its loads and hand-over (allocation-free).
 
     xmat, cvel: MuJoCo arrays; acc (n_wings, 6) wing angular / hinge accelerations (world);
     strip_out: the aero tier's strip array; masses, x, e (n,) lump masses (kg), span stations (m),
     mass offsets (m); to_lumps (n, n_strips) tributary weights; to_strips (n_strips, n) interpolation
     of lump values at the strips (zero at the root); M, C, K (2n, 2n); E the inverse of the
-    generalised-alpha effective matrix; gen = [h, beta, gamma, am, af]; d, v, a, f_prev (n_wings, 2n)
-    state (updated); flex (n_wings, n_strips, 3) and split (n_wings, 3) outputs; work (4, 2n) scratch.
+    generalised-alpha effective matrix; gen = [h, beta, gamma, am, af]; tension_unit (n,) element
+    tension per unit (q^2 + s^2), N s^2; elem_len (n,) m; d, v, a, f_prev (n_wings, 2n) state
+    (updated); flex (n_wings, n_strips, 3) and split (n_wings, 3) outputs; work (4, 2n) scratch.
+
+    The rotation's stiffness (centrifugal stiffening K_G minus the softening m (p^2 + q^2)) enters as a
+    load on the deflection at the start of the step: it is a few per cent of the elastic stiffness at
+    flapping rates, so the explicit treatment costs nothing in stability and keeps E constant.
     """
     n = masses.shape[0]
     ns = to_strips.shape[0]
@@ -116,8 +121,15 @@ def structure_step(xmat, cvel, wing_body, acc, strip_out, masses, x, e, to_lumps
         az = R[2] * acc[w, 3] + R[5] * acc[w, 4] + R[8] * acc[w, 5]
         f1_sum = 0.0
         a_sum = 0.0
+        spin2 = q * q + sr * sr
         for i in range(n):
             f1 = -masses[i] * (az + (p * sr - qdot) * x[i])
+            kg_in = spin2 * tension_unit[i] / elem_len[i]
+            kg_out = spin2 * tension_unit[i + 1] / elem_len[i + 1] if i + 1 < n else 0.0
+            d_in = d[w, i - 1] if i > 0 else 0.0
+            d_out = d[w, i + 1] if i + 1 < n else 0.0
+            k_rot_d = (kg_in + kg_out) * d[w, i] - kg_in * d_in - kg_out * d_out \
+                - masses[i] * (p * p + q * q) * d[w, i]
             ab = 0.0
             at = 0.0
             for j in range(ns):
@@ -126,7 +138,7 @@ def structure_step(xmat, cvel, wing_body, acc, strip_out, masses, x, e, to_lumps
                 mx = R[0] * so[S_MOMENT_WORLD] + R[3] * so[S_MOMENT_WORLD + 1] + R[6] * so[S_MOMENT_WORLD + 2]
                 ab += to_lumps[i, j] * so[S_FORCE_WING + 2]
                 at += to_lumps[i, j] * mx
-            F[i] = f1 + ab
+            F[i] = f1 + ab - k_rot_d
             F[n + i] = -e[i] * f1 + at
             f1_sum += f1
             a_sum += ab
@@ -213,6 +225,8 @@ class FlexibleWings:
         self._gen = np.array([g.h, g.beta, g.gamma, g.am, g.af])
         self._work = np.zeros((4, 2 * n))
         self._arrays = tuple(np.ascontiguousarray(x) for x in (b.masses, b.x, b.e, self.M, self.C, self.K))
+        self._tension_unit = np.ascontiguousarray(b.centrifugal_tension(1.0))
+        self._elem_len = np.ascontiguousarray(b.element_lengths)
 
     def reset(self) -> None:
         for arr in (self.d, self.v, self.a, self.F_prev, self.split, self._sq):
@@ -265,8 +279,9 @@ class FlexibleWings:
         v = sim.views
         masses, x, e, M, C, K = self._arrays
         ok = structure_step(v.xmat, v.cvel, sim.wing_body_ids, self._acc, sim.loads.strip_array, masses, x, e,
-                            self._to_lumps, self._to_strips, M, C, K, self._E, self._gen, self.d, self.v, self.a,
-                            self.F_prev, sim.strip_flex, self.split, self._work)
+                            self._to_lumps, self._to_strips, M, C, K, self._E, self._gen, self._tension_unit,
+                            self._elem_len, self.d, self.v, self.a, self.F_prev, sim.strip_flex, self.split,
+                            self._work)
         self._sq += self.split**2 * sim.dt
         self.time += sim.dt
         return ok
