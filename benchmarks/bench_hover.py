@@ -8,7 +8,8 @@ compiles the numba kernels):
 * ``Simulator, aero none``: the full stepping loop (kinematics, servo targets, step1/step2, load
   injection) with zero loads;
 * ``Simulator, quasi-steady``: the same with the quasi-steady tier, two wings x 16 strips;
-* ``closed-loop hover (QS)``: the quasi-steady hover with the controller attached (what the demo flies).
+* ``closed-loop hover (QS)``: the quasi-steady hover with the controller attached (what the demo flies);
+* ``Simulator, QS + flexible wings``: the quasi-steady tier with the lumped-beam wings (20 lumps each).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ def run(quick: bool = False) -> dict[str, float]:
     sims = {
         "aero none": Simulator(vehicle, aero="none", kinematics=tr.kinematics.replace()),
         "quasi-steady": Simulator(vehicle, kinematics=tr.kinematics.replace()),
+        "flexible": Simulator(vehicle, kinematics=tr.kinematics.replace(), structure="flexible"),
     }
     hover = Simulator(vehicle, kinematics=tr.kinematics.replace())
     HoverController(hover, tr, yaw_setpoint=0.0)
@@ -61,6 +63,7 @@ def run(quick: bool = False) -> dict[str, float]:
         "Simulator, aero none": lambda: sims["aero none"].step(n),
         "Simulator, quasi-steady": lambda: sims["quasi-steady"].step(n),
         "closed-loop hover (QS)": lambda: hover.step(n),
+        "Simulator, QS + flexible wings": lambda: sims["flexible"].step(n),
     }
     for fn in cases.values():  # warm-up (numba compilation, caches)
         fn()
@@ -71,12 +74,12 @@ def run(quick: bool = False) -> dict[str, float]:
     base = times["bare mj_step"]
     print(f"\nQS hover benchmark: fmav, {spw} steps per wingbeat, {hover.strips.n} strips per wing, "
           f"{wingbeats} wingbeats per case, best of {repeats}")
-    print(f"{'case':<26} {'us/step':>9} {'wingbeats/s':>12} {'x bare mj_step':>15}")
+    print(f"{'case':<32} {'us/step':>9} {'wingbeats/s':>12} {'x bare mj_step':>15}")
     result = {}
     for k, t in times.items():
         wbps = wingbeats / t
         result[k] = wbps
-        print(f"{k:<26} {1e6 * t / n:9.2f} {wbps:12.1f} {t / base:15.2f}")
+        print(f"{k:<32} {1e6 * t / n:9.2f} {wbps:12.1f} {t / base:15.2f}")
     return result
 
 
