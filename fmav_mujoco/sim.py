@@ -26,7 +26,7 @@ from numba import njit
 from .aero.quasi_steady import (QuasiSteadyAero, STRIP_COLUMNS, S_ALPHA, S_FORCE_WING, S_FORCE_WORLD,
                                 S_MOMENT_WORLD, S_POINT_WORLD, S_SPEED, W_FORCE_WING, W_FORCE_WORLD, W_MOMENT_WING,
                                 W_MOMENT_WORLD, WING_COLUMNS)
-from .kinematics import Harmonic, Kinematics, I_SPLIT, I_STROKE_AMP, I_STROKE_OFF
+from .kinematics import Harmonic, Kinematics, I_SPLIT, I_STROKE_AMP, I_STROKE_OFF, harmonic_eval
 from .vehicles import JOINTS, VehicleSpec, load
 
 __all__ = ["Simulator", "SimulationDiverged", "WingLoads", "Loads", "AERO_MODELS", "BodyState"]
@@ -190,6 +190,13 @@ def _servo_ctrl(q, qd, qdd, ffv, ffa, act_index, ctrl):
             ctrl[act_index[w, j]] = q[w, j] + ffv[w, j] * qd[w, j] + ffa[w, j] * qdd[w, j]
 
 
+@njit(cache=True, fastmath=False)
+def _harmonic_servo(params, p, freq, latch, q, qd, qdd, ffv, ffa, act_index, ctrl):
+    """The harmonic kinematics and the servo targets in one call (one dispatch per step)."""
+    harmonic_eval(params, p, freq, latch, q, qd, qdd)
+    _servo_ctrl(q, qd, qdd, ffv, ffa, act_index, ctrl)
+
+
 class _DataViews:
     """numpy views of MjData arrays, made once (each attribute access of MjData builds a new view)."""
 
@@ -247,6 +254,7 @@ class Simulator:
         self.model = copy.copy(self.vehicle.model)
         self.data = mujoco.MjData(self.model)
         self.views = _DataViews(self.data)
+        self._qpos_free = self._qvel_free = None
         m = self.model
         self.sides = self.vehicle.sides
         self.strips = self.vehicle.planform.strips(n_strips or self.vehicle.n_strips, kind=strip_kind)
@@ -269,6 +277,9 @@ class Simulator:
             fj = int(np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0])
             self._free_qadr, self._free_dadr = int(m.jnt_qposadr[fj]), int(m.jnt_dofadr[fj])
             self.base_body_id, self.base_dof = int(m.jnt_bodyid[fj]), self._free_dadr
+            qa, da = self._free_qadr, self._free_dadr
+            self._qpos_free = self.data.qpos[qa:qa + 7]  # views, made once
+            self._qvel_free = self.data.qvel[da:da + 6]
         self.clamp_body = bool(clamp_body)
         self.body_twist = np.zeros(6) if body_twist is None else np.array(body_twist, dtype=float)
         if self.body_twist.shape != (6,) or not np.all(np.isfinite(self.body_twist)):
@@ -417,9 +428,15 @@ class Simulator:
         m, d = self.model, self.data
         kin = self.kinematics
         f_dt = kin.frequency * self.dt
+        harmonic = isinstance(kin, Harmonic)
+        ctrl = self.views.ctrl
         for _ in range(n):
-            kin.evaluate(self.phase, self._q, self._qd, self._qdd, self._phi_latch)
-            _servo_ctrl(self._q, self._qd, self._qdd, self._ffv, self._ffa, self._act, self.views.ctrl)
+            if harmonic:
+                _harmonic_servo(kin.params, self.phase, kin.frequency, self._phi_latch, self._q, self._qd, self._qdd,
+                                self._ffv, self._ffa, self._act, ctrl)
+            else:
+                kin.evaluate(self.phase, self._q, self._qd, self._qdd, self._phi_latch)
+                _servo_ctrl(self._q, self._qd, self._qdd, self._ffv, self._ffa, self._act, ctrl)
             mujoco.mj_step1(m, d)
             if not self.aero.step(self):
                 raise SimulationDiverged(
@@ -441,11 +458,10 @@ class Simulator:
                     f"(wingbeat {self.wingbeat}, warnings {self.warnings() or 'none'})"
                 )
             if self._free_qadr is not None:
-                qa, da = self._free_qadr, self._free_dadr
                 if self.clamp_body:
-                    self._prescribe_body(qa, da)
-                self._sum_qpos += d.qpos[qa:qa + 7]
-                self._sum_qvel += d.qvel[da:da + 6]
+                    self._prescribe_body(self._free_qadr, self._free_dadr)
+                self._sum_qpos += self._qpos_free
+                self._sum_qvel += self._qvel_free
                 self._n_sum += 1
             self._advance_phase(f_dt)
 

@@ -41,11 +41,7 @@ from . import vortex_kernels as vk
 __all__ = ["PlateState", "Amalgamation", "VortexSection", "SectionHistory", "SimulationDiverged", "impulsive_start",
            "pivoting_motion", "hover_2d", "section_motion_from_kinematics"]
 
-try:  # one exception type for the whole package
-    from ..sim import SimulationDiverged
-except ImportError:  # pragma: no cover - sim imports nothing from here; this is only a safety net
-    class SimulationDiverged(RuntimeError):
-        pass
+from ..sim import SimulationDiverged  # one exception type for the whole package
 
 
 @dataclass(frozen=True)
