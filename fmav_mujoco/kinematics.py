@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -562,7 +562,3 @@ class MeasuredKinematics(Kinematics):
     def evaluate(self, p, q, qd, qdd, phi_latch=None) -> None:
         fourier_eval(self.coef, float(p), self.frequency, q, qd, qdd)
 
-
-def wing_fields() -> list[str]:
-    """Names of the per-wing harmonic parameters (SI)."""
-    return [f.name for f in fields(WingStroke)]
