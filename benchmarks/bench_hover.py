@@ -17,7 +17,6 @@ from __future__ import annotations
 import time
 
 import mujoco
-import numpy as np
 
 from fmav_mujoco import Simulator, vehicles
 from fmav_mujoco.control.controllers import HoverController

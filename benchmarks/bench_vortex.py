@@ -93,7 +93,7 @@ def run(quick: bool = False) -> dict[str, float]:
     for k, v in rates.items():
         print(f"{k:<36} {v:10.3g} {v / base:17.2f} {v / bound:9.2f}")
 
-    print(f"\nsection steps per second (forward Euler, both edges shedding, no merging)")
+    print("\nsection steps per second (forward Euler, both edges shedding, no merging)")
     print(f"{'vortices':>9} {'steps/s':>10} {'pairs/s':>10}")
     for nv in (150, 500, 2000) if quick else (150, 500, 2000, 8000):
         sec = VortexSection(1.0, 0.01, lev="kutta", capacity=nv + 64)

@@ -74,7 +74,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _span(sim) -> float:
-    m, d = sim.model, sim.data
+    d = sim.data
     ys = [abs(d.xpos[b][1] - d.xpos[sim.root_body_id][1]) for b in sim.wing_body_ids]
     return 2 * (max(ys) + sim.vehicle.planform.length) if len(ys) == 2 else sim.vehicle.planform.length
 

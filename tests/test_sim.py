@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from fmav_mujoco import SimulationDiverged, Simulator, vehicles
+from fmav_mujoco import SimulationDiverged, Simulator
 from fmav_mujoco.kinematics import Harmonic
 from fmav_mujoco.sim import wrench_to_qfrc
 

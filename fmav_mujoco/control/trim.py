@@ -192,7 +192,7 @@ def trim(
             f"[(Fz-W)/W, My/(W R), Fx/W] = {np.round(res, 4).tolist()} (tolerance {tolerance}) at "
             + ", ".join(f"{k} = {math.degrees(v):.2f} deg" for k, v in zip(parameters, sol.x))
             + (f"; at a bound: {at_bound}" if at_bound else "")
-            + f"; bounds (deg): " + ", ".join(f"{k} [{math.degrees(a):.1f}, {math.degrees(b):.1f}]"
+            + "; bounds (deg): " + ", ".join(f"{k} [{math.degrees(a):.1f}, {math.degrees(b):.1f}]"
                                                for k, a, b in zip(parameters, lo, hi))
         )
     return TrimResult(kinematics=best, parameters=dict(zip(parameters, map(float, sol.x))), mean_force=f,
