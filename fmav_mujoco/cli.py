@@ -30,14 +30,21 @@ def cmd_demo(args: argparse.Namespace) -> int:
     out = Path(args.out_dir)
     if not out.is_dir():
         raise ValueError(f"output folder {out} does not exist")
-    rrd = None if args.no_record else check_writable(out / "hover.rrd")
+    rrd = None if args.no_record else check_writable(Path(args.record) if args.record else out / "hover.rrd")
     png = check_writable(out / "hover.png")
     vehicle = load(args.vehicle)
     _print(f"fmav demo: {vehicle.name} ({vehicle.path.name}), {args.aero} aerodynamics, {args.duration:g} s of "
            f"closed-loop hover from a {100 * args.offset:g} cm / {args.tilt:g} deg disturbance")
     t0 = time.perf_counter()
+    factory = None
+    if rrd is not None:
+        from functools import partial
+
+        from .viz.recorder import FlightRecorder
+
+        factory = partial(FlightRecorder, path=rrd, every=args.log_every, description="`fmav demo`: closed-loop hover.")
     res = fly_hover(vehicle, duration=args.duration, aero=args.aero, offset_m=args.offset, tilt_deg=args.tilt,
-                    log_every=args.log_every, progress=_print)
+                    log_every=args.log_every, progress=_print, recorder_factory=factory)
     sim, tr = res.sim, res.trim
     rows = [
         ("vehicle mass", f"{1e3 * vehicle.total_mass:.2f} g (weight {1e3 * vehicle.weight:.2f} mN)"),
@@ -62,12 +69,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     plot_hover(res.log, png, setpoint_world=res.setpoint_world)
     rows.append(("plot", str(png)))
     if rrd is not None:
-        from .viz.rerun_log import write_rrd
+        from .viz.scenarios import add_controller_series
 
-        hist = np.asarray(res.controller.history)
-        extra = {f"controller/{n}_deg": (hist[:, 0], np.degrees(hist[:, 7 + i]))
-                 for i, n in enumerate(("thrust", "roll", "pitch"))} if len(hist) else {}
-        write_rrd(res.log, rrd, force_scale=1.0, extra_scalars=extra)
+        add_controller_series(res.recorder, res.controller)
+        res.recorder.close()
         rows.append(("rerun recording", f"{rrd}  (view: rerun {rrd})"))
     _print("\nsummary\n" + _table(rows))
     return 0
@@ -81,9 +86,16 @@ def _span(sim) -> float:
 
 def cmd_trim(args: argparse.Namespace) -> int:
     from .control.trim import control_derivatives, trim
+    from .viz.cli_commands import check_record_path
 
+    record = check_record_path(args.record)
     res = trim(args.vehicle, aero=args.aero, progress=_print if args.verbose else None)
     control_derivatives(res, args.vehicle)
+    if record is not None:
+        from .viz.scenarios import record_trim
+
+        path = record_trim(res, args.vehicle, record, aero=args.aero)
+        _print(f"recorded {path} (two wingbeats at the trim, body clamped)")
     rows = [(k, f"{math.degrees(v):.3f} deg") for k, v in res.parameters.items()]
     rows += [("mean force (N)", str(np.round(res.mean_force, 6))),
              ("mean moment about CoM (N m)", str(np.round(res.mean_moment, 9))),
@@ -105,17 +117,58 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
         _print(f"wrote {write_beam_validation(args.out_dir, progress=_print)}")
         return 0
-    raise ValueError(f"unknown validation suite {args.suite!r}; available: section, beam")
+    if args.suite == "robofly":
+        from .validation.robofly_plots import write_robofly_validation
+
+        paths, _ = write_robofly_validation(args.out_dir, progress=_print)
+        _print("wrote " + ", ".join(str(p) for p in paths))
+        _print(paths[-1].read_text())
+        return 0
+    if args.suite == "sweep-rotation":
+        from .validation.robofly_plots import write_rotation_sweep
+
+        path, res = write_rotation_sweep(args.out_dir, progress=_print)
+        for tier in ("quasi_steady", "vortex"):
+            pairs = ", ".join(f"{a:+.2f}: {c:.2f}" for a, c in zip(res["advance"], res[tier]["cl"]))
+            _print(f"  {tier} mean C_L by advance: {pairs}")
+        _print(f"wrote {path}")
+        return 0
+    raise ValueError(f"unknown validation suite {args.suite!r}; available: section, beam, robofly, sweep-rotation")
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
     if args.name == "inertia-vs-aero":
         from .experiments.inertia_vs_aero import run_inertia_vs_aero
 
-        res = run_inertia_vs_aero(args.out_dir, vehicle=args.vehicle, wingbeats=args.wingbeats, progress=_print)
+        res = run_inertia_vs_aero(args.out_dir, vehicle=args.vehicle, wingbeats=args.wingbeats, progress=_print,
+                                  record=args.record)
         _print(f"wrote {res['path']}")
         return 0
     raise ValueError(f"unknown experiment {args.name!r}; available: inertia-vs-aero")
+
+
+def cmd_fly(args: argparse.Namespace) -> int:
+    from .tasks.runner import run_episode
+    from .viz.cli_commands import check_record_path
+
+    record = check_record_path(args.record)
+    res = run_episode(args.task, controller=args.controller, seed=args.seed, out=args.out,
+                      task_kwargs={"aero": args.aero})
+    if record is not None:  # the seeded episode again, under the rerun recorder (deterministic: the same flight)
+        from .viz.scenarios import record_task_episode
+
+        record_task_episode(args.task, record, controller=args.controller, seed=args.seed, aero=args.aero)
+    rows = [("task", f"fmav/{res.task} ({args.aero})"), ("controller", res.controller), ("seed", str(res.seed)),
+            ("control steps / wingbeats", f"{res.steps} / {res.wingbeats} ({res.sim_time:.2f} s simulated)"),
+            ("mean reward per step", f"{res.mean_reward:.3f}"), ("ended by", res.failure or
+                                                                   ("success" if res.success else "time limit")),
+            ("wingbeats per wall-second", f"{res.wingbeats / max(res.wall_time, 1e-9):.1f}")]
+    if res.path is not None:
+        rows.append(("recording", str(res.path)))
+    if record is not None:
+        rows.append(("rerun recording", f"{record}  (view: rerun {record})"))
+    _print(_table(rows))
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -123,22 +176,27 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     d = sub.add_parser("demo", help="trim the default FMAV and fly it closed loop; writes hover.png and hover.rrd")
     d.add_argument("--vehicle", default="fmav", help="preset name or MJCF path (default fmav)")
-    d.add_argument("--aero", default="quasi_steady", choices=["quasi_steady"], help="aerodynamic tier")
+    d.add_argument("--aero", default="quasi_steady", choices=["quasi_steady", "vortex"],
+                   help="aerodynamic tier (vortex: trimmed from the quasi-steady trim; minutes, not seconds)")
     d.add_argument("--duration", type=float, default=5.0, help="simulated seconds (default 5)")
     d.add_argument("--offset", type=float, default=0.01, help="initial position offset, m (default 0.01)")
     d.add_argument("--tilt", type=float, default=5.0, help="initial tilt, deg (default 5)")
     d.add_argument("--log-every", type=int, default=4, help="log every k-th physics step (default 4)")
     d.add_argument("--out-dir", default=".", help="folder for hover.png and hover.rrd (default .)")
     d.add_argument("--no-record", action="store_true", help="skip the rerun recording")
+    d.add_argument("--record", default=None, metavar="PATH", help="the rerun recording (default OUT_DIR/hover.rrd)")
     d.set_defaults(func=cmd_demo)
     t = sub.add_parser("trim", help="hover trim of a vehicle with the body clamped")
     t.add_argument("--vehicle", default="fmav")
     t.add_argument("--aero", default="quasi_steady", choices=["quasi_steady"])
     t.add_argument("-v", "--verbose", action="store_true", help="print every evaluation")
+    t.add_argument("--record", default=None, metavar="PATH", help="record two clamped wingbeats at the trim (.rrd)")
     t.set_defaults(func=cmd_trim)
     v = sub.add_parser("validate", help="validation cases against their references, as PNG figures")
-    v.add_argument("suite", choices=["section", "beam"],
-                   help="section: the 2-D point-vortex model; beam: the lumped wing beam")
+    v.add_argument("suite", choices=["section", "beam", "robofly", "sweep-rotation"],
+                   help="section: the 2-D point-vortex model; beam: the lumped wing beam; robofly: both aero "
+                        "tiers on the Robofly (C_L, C_D vs cycle, translating wing, table); sweep-rotation: mean "
+                        "lift vs rotation timing")
     v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .)")
     v.set_defaults(func=cmd_validate)
     x = sub.add_parser("experiment", help="scripted experiments")
@@ -146,7 +204,19 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--vehicle", default="hoverfly", help="preset with a wing structure (default hoverfly)")
     x.add_argument("--wingbeats", type=int, default=2)
     x.add_argument("--out-dir", default=".")
+    x.add_argument("--record", default=None, metavar="PATH", help="also write a rerun recording of the flight (.rrd)")
     x.set_defaults(func=cmd_experiment)
+    fl = sub.add_parser("fly", help="fly one episode of a task suite task; writes a .npz recording")
+    fl.add_argument("task", help="task name, e.g. hover_still or hover_still_ci (see fmav_mujoco.tasks.ALL_TASKS)")
+    fl.add_argument("--controller", default="baseline", choices=["baseline", "random"])
+    fl.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    fl.add_argument("--aero", default="quasi_steady", help="aerodynamic tier (default quasi_steady)")
+    fl.add_argument("--out", default=None, help="recording path (.npz); default: none")
+    fl.add_argument("--record", default=None, metavar="PATH", help="also write a rerun recording (.rrd)")
+    fl.set_defaults(func=cmd_fly)
+    from .viz.cli_commands import add_recording_commands
+
+    add_recording_commands(sub)  # fmav record, fmav plot
     return p
 
 

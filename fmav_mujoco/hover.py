@@ -10,7 +10,7 @@ from typing import Callable
 import numpy as np
 
 from .control.controllers import HoverController, HoverGains
-from .control.trim import TrimResult, control_derivatives, trim
+from .control.trim import TrimResult, control_derivatives, refine_trim, trim
 from .sim import Simulator
 from .vehicles import VehicleSpec, load
 
@@ -27,7 +27,8 @@ class HoverResult:
         max_deviation, rms_deviation: position error from the set point, m.
         mean_lift_over_weight: mean vertical aerodynamic force over the flight / weight.
         max_tilt: largest roll or pitch, rad.
-        log: the :class:`~fmav_mujoco.viz.flightlog.FlightLog` if one was kept.
+        log: the :class:`~fmav_mujoco.viz.flightlog.FlightLog` if one was kept; recorder: the
+            recorder made by ``recorder_factory`` (not closed), if any.
     """
 
     sim: Simulator
@@ -41,6 +42,7 @@ class HoverResult:
     mean_lift_over_weight: float
     max_tilt: float
     log: object = field(default=None)
+    recorder: object = field(default=None)
 
     @property
     def wingbeats(self) -> int:
@@ -74,18 +76,30 @@ def fly_hover(
     log_every: int | None = None,
     progress: Callable[[str], None] | None = None,
     structure=None,
+    recorder_factory: Callable[[Simulator], object] | None = None,
 ) -> HoverResult:
     """Trim the vehicle (clamped), then hover closed loop for ``duration`` s from a disturbed start.
 
     log_every: keep a :class:`FlightLog` sample every k steps (None: no log).
     progress: callable(str) receiving progress lines.
     structure: None/"rigid" or "flexible" wings (used for the trim too, unless trim_result is given).
+    recorder_factory: f(sim) -> recorder (e.g. a :class:`~fmav_mujoco.viz.recorder.FlightRecorder`),
+        called once the vehicle sits at its disturbed start; its ``record()`` runs then and after every
+        physics step. The caller closes it (``result.recorder``); on an exception it is closed here.
     """
     if not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"duration = {duration!r} s must be positive")
     vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
     say = progress or (lambda s: None)
-    if trim_result is None:
+    if trim_result is None and aero == "vortex":
+        # the point-vortex tier is trimmed by Newton steps from the quasi-steady trim, with that
+        # tier's Jacobian (see refine_trim); its own control derivatives follow
+        say(f"trimming {vehicle.name} (quasi_steady, then vortex) with the body clamped ...")
+        start = trim(vehicle, aero="quasi_steady", structure=structure)
+        trim_result = refine_trim(start, vehicle, aero="vortex", progress=say)
+        say("control and stability derivatives with the vortex tier ...")
+        control_derivatives(trim_result, vehicle, step=math.radians(4.0), settle=2, wingbeats=2)
+    elif trim_result is None:
         say(f"trimming {vehicle.name} ({aero}) with the body clamped ...")
         trim_result = trim(vehicle, aero=aero, structure=structure)
         control_derivatives(trim_result, vehicle)
@@ -102,6 +116,9 @@ def fly_hover(
 
         log = FlightLog(sim, every=log_every)
         log.record()
+    recorder = recorder_factory(sim) if recorder_factory is not None else None
+    if recorder is not None:
+        recorder.record()
     n_total = int(round(duration / sim.dt))
     chunk = max(1, sim.steps_per_wingbeat)
     dev_max = 0.0
@@ -114,26 +131,34 @@ def fly_hover(
     t0 = time.perf_counter()
     done = 0
     root = sim.root_body_id
-    while done < n_total:
-        n = min(chunk, n_total - done)
-        for _ in range(n):
-            sim.step()
-            lift_sum += sim.loads.wing_array[:, 2].sum()
-            if log is not None:
-                log.record()
-        done += n
-        err = np.linalg.norm(sim.data.xpos[root] - setpoint)
-        dev_max = max(dev_max, err)
-        dev_sq += err * err
-        n_dev += 1
-        e = sim.body.euler
-        tilt = max(tilt, abs(e[0]), abs(e[1]))
-        if done >= next_report or done == n_total:
-            wall = time.perf_counter() - t0
-            say(f"  t = {sim.time:5.2f} s  {100 * done / n_total:5.1f} %  wingbeats {sim.wingbeat:4d}  "
-                f"|error| {100 * err:5.2f} cm  ({sim.wingbeat / wall:6.1f} wingbeats/s)")
-            next_report += report_every
+    try:
+        while done < n_total:
+            n = min(chunk, n_total - done)
+            for _ in range(n):
+                sim.step()
+                lift_sum += sim.loads.wing_array[:, 2].sum()
+                if log is not None:
+                    log.record()
+                if recorder is not None:
+                    recorder.record()
+            done += n
+            err = np.linalg.norm(sim.data.xpos[root] - setpoint)
+            dev_max = max(dev_max, err)
+            dev_sq += err * err
+            n_dev += 1
+            e = sim.body.euler
+            tilt = max(tilt, abs(e[0]), abs(e[1]))
+            if done >= next_report or done == n_total:
+                wall = time.perf_counter() - t0
+                say(f"  t = {sim.time:5.2f} s  {100 * done / n_total:5.1f} %  wingbeats {sim.wingbeat:4d}  "
+                    f"|error| {100 * err:5.2f} cm  ({sim.wingbeat / wall:6.1f} wingbeats/s)")
+                next_report += report_every
+    except BaseException:
+        if recorder is not None:
+            recorder.close()  # keep what was recorded up to the failure
+        raise
     wall = time.perf_counter() - t0
     return HoverResult(sim=sim, controller=ctl, trim=trim_result, setpoint_world=setpoint, duration=sim.time,
                        wall_time=wall, max_deviation=dev_max, rms_deviation=math.sqrt(dev_sq / max(n_dev, 1)),
-                       mean_lift_over_weight=lift_sum / n_total / vehicle.weight, max_tilt=tilt, log=log)
+                       mean_lift_over_weight=lift_sum / n_total / vehicle.weight, max_tilt=tilt, log=log,
+                       recorder=recorder)

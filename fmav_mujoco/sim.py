@@ -28,6 +28,10 @@ from .aero.quasi_steady import (QuasiSteadyAero, STRIP_COLUMNS, S_ALPHA, S_FORCE
                                 W_MOMENT_WORLD, WING_COLUMNS)
 from .kinematics import Harmonic, Kinematics, I_SPLIT, I_STROKE_AMP, I_STROKE_OFF, harmonic_eval
 from .vehicles import JOINTS, VehicleSpec, load
+from . import _numba_cache
+from . import kinematics as _kinematics
+
+_numba_cache.invalidate_stale_cache(__file__, (_kinematics.__file__,))
 
 __all__ = ["Simulator", "SimulationDiverged", "WingLoads", "Loads", "AERO_MODELS", "BodyState"]
 
@@ -51,7 +55,13 @@ class NoAero:
         return True
 
 
-AERO_MODELS: dict[str, Callable] = {"quasi_steady": QuasiSteadyAero, "none": NoAero}
+def _vortex_aero(**kwargs):
+    from .aero.vortex_strips import VortexAero  # imported on use: the vortex modules import this one
+
+    return VortexAero(**kwargs)
+
+
+AERO_MODELS: dict[str, Callable] = {"quasi_steady": QuasiSteadyAero, "vortex": _vortex_aero, "none": NoAero}
 
 
 class WingLoads:
@@ -212,7 +222,8 @@ class Simulator:
 
     Args:
         vehicle: a :class:`~fmav_mujoco.vehicles.VehicleSpec`, or a preset name / MJCF path.
-        aero: "quasi_steady" (default), "none", or an object with ``bind(sim)``, ``reset()`` and
+        aero: "quasi_steady" (default), "vortex" (:class:`~fmav_mujoco.aero.vortex_strips.VortexAero`
+            with its defaults), "none", or an object with ``bind(sim)``, ``reset()`` and
             ``step(sim) -> bool`` that fills ``sim.loads`` (strip and wing arrays) from ``sim.data``.
         kinematics: the wingbeat law; default the vehicle's nominal one.
         n_strips: strips per wing (default from the vehicle); strip_kind "radial" or "straight".
@@ -223,6 +234,10 @@ class Simulator:
         structure: None or "rigid" (rigid wings), "flexible" (the vehicle's lumped beams, see
             :mod:`fmav_mujoco.structure.wing`), or an object with ``bind``, ``reset``, ``step(sim) -> bool``.
         wind_world: (3,) uniform wind velocity, m/s, world frame.
+        model, data: optional shared ``mujoco.MjModel`` and ``mujoco.MjData`` to step instead of the
+            simulator's own copy (e.g. a dm-control Physics' ``model.ptr`` and ``data.ptr``); the model
+            must contain the vehicle's bodies, joints and actuators under their plain names. Stepping
+            such a pair from outside goes through :meth:`inject_loads` and :meth:`finish_step`.
 
     Attributes:
         model, data: this simulator's own MuJoCo model and data.
@@ -249,10 +264,14 @@ class Simulator:
         wind_world=(0.0, 0.0, 0.0),
         body_twist=None,
         structure=None,
+        model: mujoco.MjModel | None = None,
+        data: mujoco.MjData | None = None,
     ) -> None:
         self.vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
-        self.model = copy.copy(self.vehicle.model)
-        self.data = mujoco.MjData(self.model)
+        if (model is None) != (data is None):
+            raise ValueError("model and data must be given together (a shared MjModel and its MjData) or not at all")
+        self.model = copy.copy(self.vehicle.model) if model is None else model
+        self.data = mujoco.MjData(self.model) if data is None else data
         self.views = _DataViews(self.data)
         self._qpos_free = self._qvel_free = None
         m = self.model
@@ -293,7 +312,8 @@ class Simulator:
         self._q = np.zeros((2, 3))
         self._qd = np.zeros((2, 3))
         self._qdd = np.zeros((2, 3))
-        #: prescribed joint accelerations of the current step (n_wings, 3), rad/s^2
+        #: prescribed joint rates and accelerations of the current step (n_wings, 3), rad/s, rad/s^2
+        self.reference_qd = self._qd
         self.reference_qdd = self._qdd
         self._phi_latch = np.full((2, 2), np.nan)
         self.on_half_wingbeat: list[Callable[["Simulator"], None]] = []
@@ -424,46 +444,60 @@ class Simulator:
 
     # ----------------------------------------------------------------------------------- stepping
     def step(self, n: int = 1) -> None:
-        """Advance n physics steps."""
+        """Advance n physics steps: ``mj_step1`` -> :meth:`inject_loads` -> ``mj_step2`` ->
+        :meth:`finish_step` (servo targets are only read by ``mj_step2``, so setting them after
+        ``mj_step1`` is the same as before it)."""
         m, d = self.model, self.data
-        kin = self.kinematics
-        f_dt = kin.frequency * self.dt
-        harmonic = isinstance(kin, Harmonic)
-        ctrl = self.views.ctrl
         for _ in range(n):
-            if harmonic:
-                _harmonic_servo(kin.params, self.phase, kin.frequency, self._phi_latch, self._q, self._qd, self._qdd,
-                                self._ffv, self._ffa, self._act, ctrl)
-            else:
-                kin.evaluate(self.phase, self._q, self._qd, self._qdd, self._phi_latch)
-                _servo_ctrl(self._q, self._qd, self._qdd, self._ffv, self._ffa, self._act, ctrl)
             mujoco.mj_step1(m, d)
-            if not self.aero.step(self):
-                raise SimulationDiverged(
-                    f"aerodynamic loads became non-finite at step time {d.time:.6f} s (wingbeat {self.wingbeat})"
-                )
-            if self.structure is not None and not self.structure.step(self):
-                raise SimulationDiverged(
-                    f"the wing structure became non-finite at step time {d.time:.6f} s (wingbeat {self.wingbeat})"
-                )
-            v = self.views
-            wrench_to_qfrc(self.loads.wing_array, v.xpos, v.xmat, v.xaxis, v.xanchor, self.wing_body_ids,
-                           self.wing_joint_ids, self.wing_dof_ids, self.base_body_id, self.base_dof,
-                           v.qfrc_applied)
+            self.inject_loads()
             t_before = d.time
             mujoco.mj_step2(m, d)
-            if d.time < t_before:
-                raise SimulationDiverged(
-                    f"MuJoCo found an unstable state and reset itself at time {t_before:.6f} s "
-                    f"(wingbeat {self.wingbeat}, warnings {self.warnings() or 'none'})"
-                )
-            if self._free_qadr is not None:
-                if self.clamp_body:
-                    self._prescribe_body(self._free_qadr, self._free_dadr)
-                self._sum_qpos += self._qpos_free
-                self._sum_qvel += self._qvel_free
-                self._n_sum += 1
-            self._advance_phase(f_dt)
+            self.finish_step(t_before)
+
+    # ------------------------------------------------------------------- split step (dm-control hooks)
+    # The two halves of :meth:`step` around mj_step2, also for a caller that runs mj_step1 / mj_step2
+    # itself (dm-control's composer calls mj_step2 then mj_step1 in Physics.step).
+    def inject_loads(self) -> None:
+        """Servo targets, aerodynamic (and structural) loads into ``qfrc_applied``; call after ``mj_step1``.
+
+        Raises:
+            SimulationDiverged: if the loads become non-finite.
+        """
+        kin = self.kinematics
+        if isinstance(kin, Harmonic):
+            _harmonic_servo(kin.params, self.phase, kin.frequency, self._phi_latch, self._q, self._qd, self._qdd,
+                            self._ffv, self._ffa, self._act, self.views.ctrl)
+        else:
+            kin.evaluate(self.phase, self._q, self._qd, self._qdd, self._phi_latch)
+            _servo_ctrl(self._q, self._qd, self._qdd, self._ffv, self._ffa, self._act, self.views.ctrl)
+        if not self.aero.step(self):
+            raise SimulationDiverged(
+                f"aerodynamic loads became non-finite at step time {self.data.time:.6f} s (wingbeat {self.wingbeat})")
+        if self.structure is not None and not self.structure.step(self):
+            raise SimulationDiverged(
+                f"the wing structure became non-finite at step time {self.data.time:.6f} s (wingbeat {self.wingbeat})")
+        v = self.views
+        wrench_to_qfrc(self.loads.wing_array, v.xpos, v.xmat, v.xaxis, v.xanchor, self.wing_body_ids,
+                       self.wing_joint_ids, self.wing_dof_ids, self.base_body_id, self.base_dof, v.qfrc_applied)
+
+    def finish_step(self, time_before: float) -> None:
+        """Bookkeeping after ``mj_step2`` (wingbeat means, phase, callbacks); time_before is ``data.time`` before it.
+
+        Raises:
+            SimulationDiverged: if MuJoCo reset an unstable state or reported a warning.
+        """
+        if self.data.time < time_before:
+            raise SimulationDiverged(
+                f"MuJoCo found an unstable state and reset itself at time {time_before:.6f} s "
+                f"(wingbeat {self.wingbeat}, warnings {self.warnings() or 'none'})")
+        if self._free_qadr is not None:
+            if self.clamp_body:
+                self._prescribe_body(self._free_qadr, self._free_dadr)
+            self._sum_qpos += self._qpos_free
+            self._sum_qvel += self._qvel_free
+            self._n_sum += 1
+        self._advance_phase(self.kinematics.frequency * self.model.opt.timestep)
 
     def _prescribe_body(self, qa: int, da: int) -> None:
         d = self.data
@@ -580,6 +614,10 @@ class Simulator:
         return self.reference()[0] - self.joint_angles
 
     def warnings(self) -> dict[str, int]:
-        """MuJoCo warnings raised since the last reset, by name."""
-        return {mujoco.mjtWarning(i).name: int(w.number - self._warnings0[i])
-                for i, w in enumerate(self.data.warning) if w.number > self._warnings0[i]}
+        """MuJoCo warnings raised since the last reset, by name, and the aero tier's safeguards that
+        acted (e.g. ``vortex_section_restarts``)."""
+        out = {mujoco.mjtWarning(i).name: int(w.number - self._warnings0[i])
+               for i, w in enumerate(self.data.warning) if w.number > self._warnings0[i]}
+        if hasattr(self.aero, "warnings"):
+            out.update(self.aero.warnings())
+        return out

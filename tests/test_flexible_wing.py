@@ -123,3 +123,24 @@ def test_spinning_wing_settles_on_the_stiffened_static_deflection(fmav):
     np.testing.assert_allclose(d[0, :n], expected, rtol=1e-3)
     plain = np.linalg.solve(b.K_tilde, np.full(n, 1e-3))
     assert abs(expected[-1]) < 0.99 * abs(plain[-1])  # the spin really stiffens it
+
+
+def test_vortex_tier_in_the_aeroelastic_loop(fmav):
+    """The elastic twist and bending rate feed the vortex tier's strips too: a 1000x stiffer wing gives
+    the rigid wing's first-wingbeat lift, the default wing deflects and changes it."""
+    n = Simulator(fmav, clamp_body=True).steps_per_wingbeat
+
+    def first_wingbeat_lift(structure):
+        sim = Simulator(fmav, aero="vortex", clamp_body=True, structure=structure)
+        fz = 0.0
+        for _ in range(n):
+            sim.step()
+            fz += sim.loads.wing_array[:, 2].sum()
+        return fz / n, sim
+
+    rigid, _ = first_wingbeat_lift(None)
+    stiff, _ = first_wingbeat_lift(FlexibleWings(fmav.structure.scaled(1000.0)))
+    soft, sim = first_wingbeat_lift("flexible")
+    assert stiff == pytest.approx(rigid, rel=0.005)
+    assert np.abs(sim.strip_flex[:, :, 0]).max() > 1e-3  # rad of elastic twist
+    assert abs(soft / rigid - 1.0) > 0.01

@@ -257,16 +257,24 @@ def qs_wing_loads(xpos, xmat, cvel, subtree_com, wing_body, root_body, wind, geo
             _put3(so, S_MOMENT_WORLD, smx, smy, smz)
             so[S_ALPHA] = alpha
             so[S_SPEED] = u
-        wo = wing_out[w]
-        _put3(wo, W_FORCE_WORLD, fx_t, fy_t, fz_t)
-        _put3(wo, W_MOMENT_WORLD, mx_t, my_t, mz_t)
-        for k in range(3):
-            wo[W_FORCE_WING + k] = R[k] * fx_t + R[3 + k] * fy_t + R[6 + k] * fz_t
-            wo[W_MOMENT_WING + k] = R[k] * mx_t + R[3 + k] * my_t + R[6 + k] * mz_t
-        for k in range(WING_COLUMNS):
-            if not math.isfinite(wo[k]):
-                ok = False
+        if not finish_wing(wing_out[w], R, fx_t, fy_t, fz_t, mx_t, my_t, mz_t):
+            ok = False
     return ok
+
+
+@njit(cache=True, fastmath=False)
+def finish_wing(wo, R, fx, fy, fz, mx, my, mz):
+    """Write a wing's resultant (world force, moment about the hinge) and its wing-frame components
+    (R^T f, R^T m) into its output row; False if any is non-finite."""
+    _put3(wo, W_FORCE_WORLD, fx, fy, fz)
+    _put3(wo, W_MOMENT_WORLD, mx, my, mz)
+    for k in range(3):
+        wo[W_FORCE_WING + k] = R[k] * fx + R[3 + k] * fy + R[6 + k] * fz
+        wo[W_MOMENT_WING + k] = R[k] * mx + R[3 + k] * my + R[6 + k] * mz
+    for k in range(WING_COLUMNS):
+        if not math.isfinite(wo[k]):
+            return False
+    return True
 
 
 @njit(cache=True, fastmath=False)

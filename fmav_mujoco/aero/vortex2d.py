@@ -68,7 +68,8 @@ class Amalgamation:
     limit: merging starts above this many vortices; hard: above this count the oldest vortex merges
     with its best same-sign partner whatever the criterion (bounds the cost); v0: tolerance of the
     criterion (dimensionless: circulations in u_ref c, lengths in chords); d0: length offset, chords;
-    window: how many of the next-oldest vortices are candidates.
+    window: how many of the next-oldest vortices are candidates; near: vortices closer than this
+    to the plate (chords, from the plate's ends) are never merged.
     """
 
     limit: int = 200
@@ -76,6 +77,7 @@ class Amalgamation:
     v0: float = 1e-3
     d0: float = 1.0
     window: int = 20
+    near: float = 0.0
 
 
 _LEV = {"kutta": vk.LEV_ALWAYS, "lesp": vk.LEV_LESP, "none": vk.LEV_NEVER}
@@ -139,6 +141,10 @@ class VortexSection:
         te_shedding: False turns all shedding off (no wake: pure added-mass potential flow).
         capture: a free vortex that comes closer to an edge than that edge's nascent vortex joins it
             (circulation conserved, impulse change booked); see ``vortex_kernels._capture``.
+        decay_time: quasi-3-D wake decay time constant, s (0: none, the pure 2-D model): every free
+            vortex but the newest loses strength as exp(-t / decay_time), modelling vorticity carried
+            out of the strip's plane by the 3-D wake; the impulse it takes along is not a force.
+        drop: vortices weaker than drop * u_ref * chord are removed (with decay on).
         label: name used in error messages (e.g. the strip).
     """
 
@@ -146,7 +152,8 @@ class VortexSection:
                  u_ref: float = 1.0, core: float = 0.05, eps_z: float = 0.1, guard: float = 0.05,
                  scheme: str = "euler", substep_tol: float = 0.05, max_substeps: int = 16,
                  merge: Amalgamation | None = None, vmax_factor: float = 200.0, capacity: int = 1024,
-                 te_shedding: bool = True, capture: bool = True, label: str = "section") -> None:
+                 te_shedding: bool = True, capture: bool = True, decay_time: float = 0.0, drop: float = 1e-3,
+                 label: str = "section") -> None:
         for name, value in (("chord", chord), ("dt", dt), ("rho", rho), ("u_ref", u_ref),
                             ("substep_tol", substep_tol), ("vmax_factor", vmax_factor)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -171,9 +178,13 @@ class VortexSection:
         m = merge or Amalgamation(limit=2**62, hard=2**62)
         p[vk.P_MERGE_V0], p[vk.P_MERGE_D0] = m.v0, m.d0
         p[vk.P_MERGE_LIMIT], p[vk.P_MERGE_HARD], p[vk.P_MERGE_WINDOW] = m.limit, max(m.hard, m.limit), m.window
+        p[vk.P_MERGE_NEAR] = m.near
         p[vk.P_VMAX] = vmax_factor * u_ref
         p[vk.P_TE_SHED] = 1.0 if te_shedding else 0.0
         p[vk.P_CAPTURE] = 1.0 if capture else 0.0
+        if not (math.isfinite(decay_time) and decay_time >= 0 and math.isfinite(drop) and drop >= 0):
+            raise ValueError(f"decay_time = {decay_time!r} s and drop = {drop!r} must be non-negative numbers")
+        p[vk.P_DECAY], p[vk.P_DROP] = decay_time, drop
         self.params = p
         self._alloc(int(capacity))
         self.state = None

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import cmath
 import math
+import types
 
 import numpy as np
 from numba import njit, prange
@@ -23,8 +24,8 @@ from numba import njit, prange
 P_CHORD, P_RHO, P_CORE, P_EPS_Z, P_GUARD, P_LESP_CRIT, P_U_REF, P_LEV_MODE, P_SCHEME = 0, 1, 2, 3, 4, 5, 6, 7, 8
 P_SUB_TOL, P_SUB_MAX, P_MERGE_V0, P_MERGE_D0, P_MERGE_LIMIT, P_MERGE_HARD, P_MERGE_WINDOW, P_VMAX = (
     9, 10, 11, 12, 13, 14, 15, 16)
-P_TE_SHED, P_CAPTURE = 17, 18
-N_PARAMS = 19
+P_TE_SHED, P_CAPTURE, P_MERGE_NEAR, P_DECAY, P_DROP = 17, 18, 19, 20, 21
+N_PARAMS = 22
 LEV_ALWAYS, LEV_LESP, LEV_NEVER = 0, 1, 2
 SCHEME_EULER, SCHEME_RK2 = 0, 1
 
@@ -45,9 +46,19 @@ TWO_PI = 2.0 * math.pi
 
 @njit(cache=True, fastmath=False, inline="always")
 def to_circle(zh, a):
-    """Circle-plane point of a body-frame point (branch with |zeta| >= a, cut on the plate)."""
-    Z = zh / (2.0 * a)
-    return a * (Z + cmath.sqrt(Z - 1.0) * cmath.sqrt(Z + 1.0))
+    """Circle-plane point of a body-frame point (branch with |zeta| >= a, cut on the plate).
+
+    The roots of zeta^2 - zh zeta + a^2 = 0 multiply to a^2, so one lies outside the circle: one
+    complex square root and a comparison (on the plate itself, where both have |zeta| = a, the upper
+    one)."""
+    r = cmath.sqrt(zh * zh - 4.0 * a * a)
+    z1 = 0.5 * (zh + r)
+    z2 = 0.5 * (zh - r)
+    m1 = z1.real * z1.real + z1.imag * z1.imag
+    m2 = z2.real * z2.real + z2.imag * z2.imag
+    if m1 > m2 or (m1 == m2 and z1.imag >= z2.imag):
+        return z1
+    return z2
 
 
 @njit(cache=True, fastmath=False, inline="always")
@@ -58,21 +69,28 @@ def from_circle(zeta, a):
 @njit(cache=True, fastmath=False)
 def kutta_coefficients(zeta, a):
     """(A_TE, A_LE): the edge residuals W'(edge)/i per unit circulation of a vortex at zeta (real)."""
-    ate = -(2.0 * (1.0 / (a - zeta)).real - 1.0 / a) / TWO_PI
-    ale = -(2.0 * (1.0 / (-a - zeta)).real + 1.0 / a) / TWO_PI
+    # Re(1 / (+-a - zeta)) in real arithmetic
+    xt = a - zeta.real
+    xl = -a - zeta.real
+    y2 = zeta.imag * zeta.imag
+    ate = -(2.0 * xt / (xt * xt + y2) - 1.0 / a) / TWO_PI
+    ale = -(2.0 * xl / (xl * xl + y2) + 1.0 / a) / TWO_PI
     return ate, ale
 
 
 @njit(cache=True, fastmath=False)
 def pair_impulse(zeta, a):
     """Vortex-pair (vortex + image) impulse factor zeta - a^2/conj(zeta), body axes, per unit rho Gamma."""
-    return zeta - a * a / zeta.conjugate()
+    r2 = zeta.real * zeta.real + zeta.imag * zeta.imag
+    return zeta * (1.0 - a * a / r2)  # a^2 / conj(zeta) = a^2 zeta / |zeta|^2
 
 
 @njit(cache=True, fastmath=False)
 def pair_angular(zeta, zh, a):
     """Angular impulse factor of a vortex and its image about mid-chord, per unit rho Gamma."""
-    return -0.5 * (zh.real * zh.real + zh.imag * zh.imag) + a * a + a * a * (a * a / (zeta * zeta)).real
+    r2 = zeta.real * zeta.real + zeta.imag * zeta.imag
+    re_conj_sq = zeta.real * zeta.real - zeta.imag * zeta.imag  # Re(conj(zeta)^2) = Re(zeta^2)
+    return -0.5 * (zh.real * zh.real + zh.imag * zh.imag) + a * a + a * a * a * a * re_conj_sq / (r2 * r2)
 
 
 @njit(cache=True, fastmath=False)
@@ -141,13 +159,36 @@ pair_sums = njit(cache=True, fastmath=False, parallel=True)(_pair_sums)
 pair_sums_serial = njit(cache=True, fastmath=False)(_pair_sums)
 
 
+def _variant(fn, name: str, **bindings):
+    """A copy of the plain function ``fn`` named ``name`` whose globals bind ``bindings``: one source,
+    several compiled variants (each its own numba cache entry, keyed on the name). Used where a kernel
+    must exist with and without a reference to the multi-threaded pair kernel -- a parallel kernel
+    merely reachable from inside a parallel region is a nested launch, and passing kernels as
+    arguments would stop numba from caching."""
+    g = dict(fn.__globals__)
+    g.update(bindings)
+    out = types.FunctionType(fn.__code__, g, name, fn.__defaults__, fn.__closure__)
+    out.__qualname__ = name
+    out.__doc__ = fn.__doc__
+    return out
+
+
 @njit(cache=True, fastmath=False)
-def induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, vel, zeta, img, rbuf):
+def pair_sums_auto(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y):
+    """The pair kernel on all cores for large sections, on one for small ones."""
+    if n_t >= PARALLEL_MIN_TARGETS:
+        pair_sums(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y)
+    else:
+        pair_sums_serial(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y)
+
+
+def _induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, vel, zeta, img, rbuf):
     """Inertial velocity (complex) of every free vortex: plate motion, all other vortices, all images.
 
     Desingularised in the circle plane (vortices and images alike, core delta mapped by 1/|z'| at the
     target), with the Routh correction for the map and a regularised 1/z'. zeta, img: complex scratch
-    (>= n); rbuf: float scratch (8, >= 2n).
+    (>= n); rbuf: float scratch (8, >= 2n). Compiled as ``induced_velocities`` (pair kernel on all
+    cores for large sections) and ``induced_velocities_serial`` (for callers parallel over strips).
     """
     conj_rot = rot.conjugate()
     a2 = a * a
@@ -155,8 +196,10 @@ def induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, vel, zeta, i
     for k in range(n):
         zk = to_circle((z[k] - zc) * conj_rot, a)
         zeta[k] = zk
-        img[k] = a2 / zk.conjugate()
-        zp = 1.0 - a2 / (zk * zk)
+        r2 = zk.real * zk.real + zk.imag * zk.imag
+        img[k] = zk * (a2 / r2)  # a^2 / conj(zeta)
+        inv = zk.conjugate() / r2
+        zp = 1.0 - a2 * inv * inv
         dz = delta / max(abs(zp), 1e-12)
         tx[k] = zk.real
         ty[k] = zk.imag
@@ -167,20 +210,26 @@ def induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, vel, zeta, i
         sx[n + k] = img[k].real
         sy[n + k] = img[k].imag
         sg[n + k] = -gam[k]
-    if n >= PARALLEL_MIN_TARGETS:
-        pair_sums(tx, ty, d2, sx, sy, sg, n, 2 * n, ox, oy)
-    else:
-        pair_sums_serial(tx, ty, d2, sx, sy, sg, n, 2 * n, ox, oy)
+    pair_kernel(tx, ty, d2, sx, sy, sg, n, 2 * n, ox, oy)
     for j in range(n):
         zj = zeta[j]
-        zp = 1.0 - a2 / (zj * zj)
-        w = complex(ox[j], oy[j]) / (TWO_PI * 1j)
-        w += 2j * a2 * vn / (zj * zj) + 2j * om * a2 * a2 / (zj * zj * zj)
-        zpp = 2.0 * a2 / (zj * zj * zj)
-        reg = zp.conjugate() / (abs(zp) ** 2 + eps_z * eps_z)
-        w -= gam[j] / (2.0 * TWO_PI * 1j) * zpp * reg
+        inv = zj.conjugate() / (zj.real * zj.real + zj.imag * zj.imag)  # 1 / zeta, one real division
+        inv2 = inv * inv
+        inv3 = inv2 * inv
+        zp = 1.0 - a2 * inv2
+        w = complex(ox[j], oy[j]) * (-1j / TWO_PI)
+        w += 2j * a2 * vn * inv2 + 2j * om * a2 * a2 * inv3
+        zpp = 2.0 * a2 * inv3
+        reg = zp.conjugate() / (zp.real * zp.real + zp.imag * zp.imag + eps_z * eps_z)
+        w -= gam[j] * (-1j / (2.0 * TWO_PI)) * zpp * reg
         ub = w * reg
         vel[j] = rot * ub.conjugate()
+
+
+induced_velocities = njit(cache=True, fastmath=False)(
+    _variant(_induced_velocities, "induced_velocities", pair_kernel=pair_sums_auto))
+induced_velocities_serial = njit(cache=True, fastmath=False)(
+    _variant(_induced_velocities, "induced_velocities_serial", pair_kernel=pair_sums_serial))
 
 
 @njit(cache=True, fastmath=False)
@@ -193,13 +242,28 @@ def _remove(z, gam, edge, n, i):
 
 
 @njit(cache=True, fastmath=False)
+def _drop(z, gam, edge, n, i, st):
+    """Remove vortex i, keep the sheets' last-vortex indices pointing at the same vortices, count it
+    (merged/captured/dropped); returns the new count."""
+    n = _remove(z, gam, edge, n, i)
+    for idx in (S_LAST_TE, S_LAST_LE):
+        if st[idx] > i:
+            st[idx] -= 1
+    st[S_MERGED] += 1
+    return n
+
+
+@njit(cache=True, fastmath=False)
 def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm):
     """Spalart (1988) amalgamation of the oldest vortices; returns the new count.
 
-    The oldest vortex merges into the same-sign vortex among the next ``window`` that minimises
+    The oldest vortex at least ``near`` chords from the plate merges into the same-sign vortex
+    (also beyond ``near``) among the next ``window`` that minimises
     |G_j G_k|/|G_j + G_k| |z_j - z_k| / ((D0 + d_j)^1.5 (D0 + d_k)^1.5) (d: distance from the plate,
-    all in chords, G in U_ref c), if that is below V0 -- or unconditionally above the hard cap.
-    Circulation and sum G z are conserved; the change of the pair impulse is booked as artificial.
+    all in chords, G in U_ref c), if that is below V0 -- or unconditionally above the hard cap, where
+    a vortex with no same-sign candidate merges with the nearest one of either sign (placed at the
+    |G|-weighted centroid). Vortices of zero circulation are dropped. Circulation is conserved, and
+    sum G z for same-sign merges; the change of the pair impulse is booked as artificial.
     """
     limit = int(prm[P_MERGE_LIMIT])
     hard = int(prm[P_MERGE_HARD])
@@ -209,22 +273,51 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm):
     uref = prm[P_U_REF]
     rho = prm[P_RHO]
     conj_rot = rot.conjugate()
+    near = prm[P_MERGE_NEAR]
     merges = 0
     while n > limit and merges < 8:
-        i = 0
+        protect = n - 4  # the newest vortices of each edge are never merged
+        # the oldest vortex at least `near` chords from the plate (never one still beside it)
+        i = -1
+        di = 0.0
+        for k in range(min(protect, window)):
+            dk = max(abs(z[k] - zc) / c - 0.5, 0.0)
+            if dk >= near:
+                i = k
+                di = dk
+                break
+        if i < 0:
+            break
+        if gam[i] == 0.0:
+            # a vortex without circulation (shed while the plate was at rest) carries no impulse
+            n = _drop(z, gam, edge, n, i, st)
+            merges += 1
+            continue
         best = -1
         best_m = 1e300
-        di = max(abs(z[i] - zc) / c - 0.5, 0.0)
-        protect = n - 4  # the newest vortices of each edge are never merged
-        for k in range(1, min(n, 1 + window)):
-            if k >= protect or gam[k] * gam[i] <= 0.0:
-                continue
+        best_d = 1e300
+        nearest = -1
+        for k in range(i + 1, min(protect, i + 1 + window)):
             dk = max(abs(z[k] - zc) / c - 0.5, 0.0)
+            if dk < near:
+                continue
+            sep = abs(z[i] - z[k])
+            if sep < best_d:
+                best_d = sep
+                nearest = k
+            if gam[k] * gam[i] <= 0.0:
+                continue
             gs = abs(gam[i] * gam[k]) / abs(gam[i] + gam[k]) / (uref * c)
-            metric = gs * abs(z[i] - z[k]) / c / ((d0 + di) ** 1.5 * (d0 + dk) ** 1.5)
+            metric = gs * sep / c / ((d0 + di) ** 1.5 * (d0 + dk) ** 1.5)
             if metric < best_m:
                 best_m = metric
                 best = k
+        opposite = False
+        if best < 0 and n > hard and nearest >= 0:
+            # no same-sign partner within the window: above the hard cap the nearest one takes it
+            # (circulation-weighted by magnitude, so the merged vortex stays between the two)
+            best = nearest
+            opposite = True
         if best < 0 or (best_m > v0 and n <= hard):
             break
         k = best
@@ -235,7 +328,11 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm):
         before = gam[i] * pair_impulse(zi_c, a) + gam[k] * pair_impulse(zk_c, a)
         before_pi = gam[i] * pair_angular(zi_c, zi_h, a) + gam[k] * pair_angular(zk_c, zk_h, a)
         g = gam[i] + gam[k]
-        znew = (gam[i] * z[i] + gam[k] * z[k]) / g
+        if opposite or g == 0.0:
+            wi, wk = abs(gam[i]), abs(gam[k])
+            znew = (wi * z[i] + wk * z[k]) / (wi + wk)
+        else:
+            znew = (gam[i] * z[i] + gam[k] * z[k]) / g
         zn_h = (znew - zc) * conj_rot
         zn_c = to_circle(zn_h, a)
         after = g * pair_impulse(zn_c, a)
@@ -246,12 +343,7 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm):
         st[S_ART_PI] += rho * (after_pi - before_pi)
         z[k] = znew
         gam[k] = g
-        n = _remove(z, gam, edge, n, i)
-        if st[S_LAST_TE] > 0:
-            st[S_LAST_TE] -= 1
-        if st[S_LAST_LE] > 0:
-            st[S_LAST_LE] -= 1
-        st[S_MERGED] += 1
+        n = _drop(z, gam, edge, n, i, st)
         merges += 1
     return n
 
@@ -261,10 +353,15 @@ def _guard(z, gam, n, st, zc, rot, a, rho, guard, skip_te, skip_le):
     """Push vortices that came within (1 + guard) a of the circle back out; book the impulse change."""
     conj_rot = rot.conjugate()
     rmin = (1.0 + guard) * a
+    # |zeta| < rmin implies |zh| <= rmin + a^2 / rmin < (2 + guard) a: skip the map for the rest
+    far2 = ((2.0 + guard) * a) ** 2
     for k in range(n):
         if k == skip_te or k == skip_le:
             continue
-        zh = (z[k] - zc) * conj_rot
+        d = z[k] - zc
+        if d.real * d.real + d.imag * d.imag > far2:
+            continue
+        zh = d * conj_rot
         zeta = to_circle(zh, a)
         r = abs(zeta)
         if r < rmin:
@@ -432,15 +529,11 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
                     g_te += gam[k]
                 else:
                     g_le += gam[k]
-                n = _remove(z, gam, edge, n, k)
-                for idx in (S_LAST_TE, S_LAST_LE):
-                    if st[idx] > k:
-                        st[idx] -= 1
+                n = _drop(z, gam, edge, n, k, st)
                 if last_te > k:
                     last_te -= 1
                 if last_le > k:
                     last_le -= 1
-                st[S_MERGED] += 1
             k -= 1
     z[n] = p_te
     gam[n] = g_te
@@ -457,6 +550,41 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
         st[S_LAST_LE] = -1  # the leading-edge sheet stops; a new one starts when shedding resumes
     out_row[O_LESP] = lesp
     return n
+
+
+@njit(cache=True, fastmath=False)
+def _decay(z, gam, edge, n, st, zc, rot, a, c, rho, factor, drop, near):
+    """Quasi-3-D wake decay: every free vortex at least ``near`` chords from the plate (and not the
+    newest of its sheet) loses strength by ``factor``
+    (its vorticity leaves the strip's plane through the 3-D wake); vortices weaker than ``drop`` are
+    removed. The circle-theorem images follow, so Kelvin's theorem still holds; the impulse change is
+    booked as artificial (the vorticity still exists in 3-D). Returns (n, impulse jump, angular)."""
+    conj_rot = rot.conjugate()
+    jump = 0.0 + 0.0j
+    jump_pi = 0.0
+    last_te = int(st[S_LAST_TE])
+    last_le = int(st[S_LAST_LE])
+    k = n - 1
+    while k >= 0:
+        if k != last_te and k != last_le and abs(z[k] - zc) / c - 0.5 >= near:
+            zh = (z[k] - zc) * conj_rot
+            zeta = to_circle(zh, a)
+            g_new = gam[k] * factor
+            dg = g_new - gam[k]
+            if abs(g_new) < drop:
+                dg = -gam[k]
+            jump += -1j * rho * rot * dg * pair_impulse(zeta, a)
+            jump_pi += rho * dg * pair_angular(zeta, zh, a)
+            if abs(g_new) < drop:
+                n = _drop(z, gam, edge, n, k, st)
+                if last_te > k:
+                    last_te -= 1
+                if last_le > k:
+                    last_le -= 1
+            else:
+                gam[k] = g_new
+        k -= 1
+    return n, jump, jump_pi
 
 
 @njit(cache=True, fastmath=False)
@@ -508,7 +636,10 @@ def _shed_at(prm, st, z, gam, edge, n, zc, th, zcd, thd, rot, h, out_row, taken)
     if n < 0:
         return n, 0j, 0j, 0.0, 0.0, 0j, 0.0
     if n > int(prm[P_MERGE_LIMIT]):
+        n_before = n
         n = _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm)
+        if n != n_before:  # a merged vortex may sit at a centroid close to the plate
+            _guard(z, gam, n, st, zc, rot, a, rho, prm[P_GUARD], int(st[S_LAST_TE]), int(st[S_LAST_LE]))
     vb = zcd * rot.conjugate()
     pc, pnc, pic, pinc = impulses(z, gam, n, zc, rot, a, rho, vb.imag, thd, c)
     return n, pc, pnc, pic, pinc, complex(st[S_ART_RE], st[S_ART_IM]), st[S_ART_PI]
@@ -541,8 +672,7 @@ def section_start(prm, st, z, gam, edge, kin0, dt, taken, out_row):
     _store_impulse(st, pc, pnc, pic, pinc, n)
 
 
-@njit(cache=True, fastmath=False)
-def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_row):
+def _section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_row):
     """Advance one section by one step of dt from plate state kin0 (at t) to kin1 (at t + dt).
 
     kin = [Re zc, Im zc, th, Re zcdot, Im zcdot, thdot] (m, rad, m/s, rad/s). Sub-steps: the plate's
@@ -590,12 +720,12 @@ def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_r
         for k in range(n):
             z_old[k] = z[k]
         vb = zcd * rot.conjugate()
-        induced_velocities(z, gam, n, zc, rot, a, vb.imag, thd, delta, eps_z, vel, zeta_s, img_s, rbuf)
+        velocities(z, gam, n, zc, rot, a, vb.imag, thd, delta, eps_z, vel, zeta_s, img_s, rbuf)
         if int(prm[P_SCHEME]) == SCHEME_RK2:
             for k in range(n):
                 z[k] = z_old[k] + h * vel[k]
             vb1 = zcd1 * rot1.conjugate()
-            induced_velocities(z, gam, n, zc1, rot1, a, vb1.imag, thd1, delta, eps_z, vel2, zeta_s, img_s, rbuf)
+            velocities(z, gam, n, zc1, rot1, a, vb1.imag, thd1, delta, eps_z, vel2, zeta_s, img_s, rbuf)
             for k in range(n):
                 vel[k] = 0.5 * (vel[k] + vel2[k])
         for k in range(n):
@@ -611,6 +741,11 @@ def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_r
                 return
         # a vortex that jumped across the plate goes back to its side (artificial impulse change)
         jump, jump_pi = _crossing_reflect(z_old, z, gam, n, zc, rot, zc1, rot1, c, a, rho, st)
+        if prm[P_DECAY] > 0.0:
+            n, dj, djp = _decay(z, gam, edge, n, st, zc1, rot1, a, c, rho, math.exp(-h / prm[P_DECAY]),
+                                prm[P_DROP] * prm[P_U_REF] * c, prm[P_MERGE_NEAR])
+            jump += dj
+            jump_pi += djp
         # shed at the end state; book the impulse there
         n, pc1, pnc1, pic1, pinc1, art1, art_pi1 = _shed_at(prm, st, z, gam, edge, n, zc1, th1, zcd1, thd1, rot1,
                                                              h, out_row, taken)
@@ -641,6 +776,12 @@ def section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_r
     st[S_STEPS] += 1
     if not (math.isfinite(f_c.real) and math.isfinite(f_c.imag) and math.isfinite(m_c)):
         out_row[O_ERR] = ERR_NONFINITE
+
+
+#: one section step; ``section_step_serial`` for callers that are parallel over sections
+section_step = njit(cache=True, fastmath=False)(_variant(_section_step, "section_step", velocities=induced_velocities))
+section_step_serial = njit(cache=True, fastmath=False)(
+    _variant(_section_step, "section_step_serial", velocities=induced_velocities_serial))
 
 
 @njit(cache=True, fastmath=False)

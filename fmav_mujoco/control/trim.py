@@ -20,7 +20,8 @@ from ..sim import Simulator
 from ..vehicles import VehicleSpec, load
 from .wingbeat import CHANNELS, apply_channels
 
-__all__ = ["TrimError", "TrimResult", "trim", "measure_wrench", "control_derivatives", "TRIM_PARAMETERS"]
+__all__ = ["TrimError", "TrimResult", "trim", "refine_trim", "measure_wrench", "control_derivatives",
+           "TRIM_PARAMETERS"]
 
 #: trim parameters (WingStroke fields, SI) and their default bounds
 TRIM_PARAMETERS = {
@@ -104,11 +105,12 @@ def measure_wrench(sim: Simulator, wingbeats: int = 1, settle: int = 1) -> tuple
     return f_mean, m_origin - np.cross(com - origin, f_mean)
 
 
-def _moment_body(sim: Simulator, settle: int = 1) -> np.ndarray:
-    """Mean aerodynamic moment about the moving vehicle CoM over one wingbeat, body frame (N m)."""
+def _moment_body(sim: Simulator, settle: int = 1, wingbeats: int = 1) -> np.ndarray:
+    """Mean aerodynamic moment about the moving vehicle CoM over ``wingbeats``, body frame (N m)."""
     sim.reset()
     n = sim.steps_per_wingbeat
     sim.step(settle * n)
+    n *= wingbeats
     d = sim.data
     total = np.zeros(3)
     wa = sim.loads.wing_array
@@ -200,14 +202,82 @@ def trim(
                       aero=getattr(sim.aero, "name", str(aero)), structure=structure)
 
 
+def refine_trim(start: TrimResult, vehicle: VehicleSpec | str = "fmav", aero="vortex", tolerance: float = 0.02,
+                iterations: int = 8, settle: int = 2, wingbeats: int = 2, step: float = math.radians(1.0),
+                n_strips: int | None = None, progress=None) -> TrimResult:
+    """Re-trim for another (expensive, noisy) aero tier by Newton steps that borrow ``start``'s tier.
+
+    The residual [(Fz-W)/W, My/(W R), Fx/W] is measured with ``aero`` after ``settle`` wingbeats over
+    ``wingbeats`` wingbeats; its Jacobian comes from central differences of ``step`` (rad) with the
+    start's tier (smooth and cheap: finite differences of a point-vortex tier at small steps are
+    dominated by the wake's wingbeat-to-wingbeat scatter, about 1 % of the weight). Each step is
+    x <- x - J^+ r, halved while the residual grows. The derivatives of ``start`` are carried over
+    (the controller's gains). Raises :class:`TrimError` if the residual norm stays above ``tolerance``.
+    """
+    vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
+    names = tuple(start.parameters)
+    weight, R = vehicle.weight, vehicle.planform.length
+    lo = np.array([TRIM_PARAMETERS[k][0] for k in names])
+    hi = np.array([TRIM_PARAMETERS[k][1] for k in names])
+    base = start.kinematics
+
+    def candidate(x):
+        return base.replace(**{k: float(v) for k, v in zip(names, x)})
+
+    def wrench(sim, x, settle_, wingbeats_):
+        sim.set_kinematics(candidate(x))
+        f, m = measure_wrench(sim, wingbeats=wingbeats_, settle=settle_)
+        return np.array([(f[2] - weight) / weight, m[1] / (weight * R), f[0] / weight]), f, m
+
+    cheap = Simulator(vehicle, aero=start.aero, kinematics=base.replace(), clamp_body=True, n_strips=n_strips,
+                      structure=start.structure)
+    x = np.array([start.parameters[k] for k in names])
+    J = np.zeros((3, x.size))
+    for j in range(x.size):
+        dx = np.zeros(x.size)
+        dx[j] = step
+        J[:, j] = (wrench(cheap, x + dx, 1, 1)[0] - wrench(cheap, x - dx, 1, 1)[0]) / (2 * step)
+    J_pinv = np.linalg.pinv(J)
+    sim = Simulator(vehicle, aero=aero, kinematics=base.replace(), clamp_body=True, n_strips=n_strips,
+                    structure=start.structure)
+    r, f, m = wrench(sim, x, settle, wingbeats)
+    evals = 1
+    say = progress or (lambda s_: None)
+    for it in range(iterations):
+        say(f"  refine trim ({getattr(sim.aero, 'name', aero)}) step {it}: |res| = {np.linalg.norm(r):.3e}  "
+            + ", ".join(f"{k}={math.degrees(v):.2f} deg" for k, v in zip(names, x)))
+        if np.linalg.norm(r) <= tolerance:
+            break
+        dxn = -J_pinv @ r
+        for _ in range(4):
+            x_new = np.clip(x + dxn, lo, hi)
+            r_new, f_new, m_new = wrench(sim, x_new, settle, wingbeats)
+            evals += 1
+            if np.linalg.norm(r_new) < np.linalg.norm(r):
+                break
+            dxn *= 0.5
+        x, r, f, m = x_new, r_new, f_new, m_new
+    if np.linalg.norm(r) > tolerance:
+        raise TrimError(f"refining the trim of {vehicle.name!r} for the {aero} tier left the residual "
+                        f"[(Fz-W)/W, My/(W R), Fx/W] = {np.round(r, 4).tolist()} (tolerance {tolerance}) after "
+                        f"{iterations} steps at " + ", ".join(f"{k} = {math.degrees(v):.2f} deg" for k, v in zip(names, x)))
+    out = TrimResult(kinematics=candidate(x), parameters=dict(zip(names, map(float, x))), mean_force=f, mean_moment=m,
+                     weight=weight, wing_length=R, evaluations=evals, aero=getattr(sim.aero, "name", str(aero)),
+                     structure=start.structure, derivatives=start.derivatives,
+                     speed_derivatives=start.speed_derivatives, rate_derivatives=start.rate_derivatives)
+    return out
+
+
 def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav", step: float = math.radians(2.0),
-                        aero=None) -> np.ndarray:
+                        aero=None, settle: int = 1, wingbeats: int = 1) -> np.ndarray:
     """(4, 4) central-difference d(Fz, Mx, My, Mz)/d(thrust, roll, pitch, yaw) at the trim (clamped).
 
     Channel units are rad (the yaw channel is a downstroke-fraction difference, per unit); stored in
     ``result.derivatives`` and returned. Also fills ``result.speed_derivatives`` (moments per
     airspeed) and ``result.rate_derivatives`` (moments per body rate), both from a body moving at a
-    prescribed constant velocity.
+    prescribed constant velocity. settle: wingbeats run before each average over ``wingbeats``
+    (more of both for the vortex tier, whose wake needs a wingbeat or two to become periodic and
+    scatters by about 1 % from one wingbeat to the next).
     """
     vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
     base = result.kinematics
@@ -219,7 +289,7 @@ def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav",
         col = []
         for sgn in (1.0, -1.0):
             apply_channels(base.params, sim.kinematics.params, **{ch: sgn * steps[ch]})
-            f, m = measure_wrench(sim)
+            f, m = measure_wrench(sim, settle=settle, wingbeats=wingbeats)
             col.append(np.array([f[2], m[0], m[1], m[2]]))
         out[:, j] = (col[0] - col[1]) / (2 * steps[ch])
     result.derivatives = out
@@ -234,7 +304,7 @@ def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav",
             twist[j] = sgn * (dv if j < 3 else dw)
             s2 = Simulator(vehicle, aero=aero or result.aero, kinematics=base.replace(), clamp_body=True,
                            body_twist=twist, structure=result.structure)
-            cols.append(_moment_body(s2))
+            cols.append(_moment_body(s2, settle=settle, wingbeats=wingbeats))
         col = (cols[0] - cols[1]) / (2 * (dv if j < 3 else dw))
         if j < 3:
             speed[:, j] = col

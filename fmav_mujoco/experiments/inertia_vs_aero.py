@@ -30,19 +30,37 @@ def progressive_rms(t: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 
 def run_inertia_vs_aero(out_dir: str | Path, vehicle: str = "hoverfly", wingbeats: int = 2,
-                        progress: Callable[[str], None] | None = None) -> dict:
+                        progress: Callable[[str], None] | None = None, record: str | Path | None = None) -> dict:
+    """Fly the clamped flexible-wing vehicle and plot F1, F2, A; record: also write a rerun recording
+    (F1/F2/A under ``plots/structure``; the path is checked before flying)."""
     out = Path(out_dir)
     if not out.is_dir():
         raise ValueError(f"output folder {out} does not exist")
+    if record is not None:
+        from ..viz.rerun_log import check_writable
+
+        check_writable(record)
     say = progress or (lambda s: None)
     sim = Simulator(load(vehicle), clamp_body=True, structure="flexible")
     n = sim.steps_per_wingbeat * wingbeats
     t = np.zeros(n)
     split = np.zeros((n, 3))
-    for i in range(n):
-        sim.step()
-        t[i] = sim.time
-        split[i] = sim.structure.split[0]
+    rec = None
+    if record is not None:
+        from ..viz.recorder import FlightRecorder
+
+        rec = FlightRecorder(sim, record, description="`fmav experiment inertia-vs-aero` (seed Figure 6).")
+        rec.record()
+    try:
+        for i in range(n):
+            sim.step()
+            t[i] = sim.time
+            split[i] = sim.structure.split[0]
+            if rec is not None:
+                rec.record()
+    finally:
+        if rec is not None:
+            rec.close()
     rms = np.column_stack([progressive_rms(t, split[:, k]) for k in range(3)])
     ratio = rms[-1, 0] / rms[-1, 2]
     cycles = t * sim.kinematics.frequency
@@ -64,4 +82,5 @@ def run_inertia_vs_aero(out_dir: str | Path, vehicle: str = "hoverfly", wingbeat
     plt.close(fig)
     say(f"  F1_rms = {1e3 * rms[-1, 0]:.3f} mN, F2_rms = {1e3 * rms[-1, 1]:.3f} mN, A_rms = {1e3 * rms[-1, 2]:.3f} mN, "
         f"F1_rms/A_rms = {ratio:.3f}")
-    return {"path": path, "ratio": float(ratio), "rms": rms[-1], "t": t, "split": split}
+    return {"path": path, "ratio": float(ratio), "rms": rms[-1], "t": t, "split": split,
+            "record": None if rec is None else rec.path}

@@ -37,6 +37,11 @@ from ..aero.quasi_steady import S_FORCE_WING, S_MOMENT_WORLD, wing_accelerations
 from .beam import LumpedBeam
 from .inertial import applied_inertial_load
 from .integrators import GeneralizedAlpha, modal_damping
+from .. import _numba_cache
+from ..aero import quasi_steady as _qs
+from . import inertial as _inertial
+
+_numba_cache.invalidate_stale_cache(__file__, (_qs.__file__, _inertial.__file__))
 
 __all__ = ["WingStructure", "FlexibleWings", "PrescribedDeflection", "wing_beam"]
 

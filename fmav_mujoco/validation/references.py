@@ -39,3 +39,22 @@ def rotational_normal_force(rho: float, speed: float, omega: float, chord: float
 #: below, no delay. The accepted band for C_L(0.5-1.5 chords) / C_L(4.5-5.5 chords) at 45 deg:
 DICKINSON_GOETZ_STALL_DEG = 13.5
 DICKINSON_GOETZ_RATIO_BAND = (1.3, 2.0)
+
+
+def dickinson_cl_deg(alpha_deg: float) -> float:
+    """Dickinson, Lehmann & Sane 1999 translational lift fit, C_L = 0.225 + 1.58 sin(2.13 a - 7.20 deg)
+    (a in degrees; per 1/2 rho S U_r2^2)."""
+    return 0.225 + 1.58 * math.sin(math.radians(2.13 * alpha_deg - 7.20))
+
+
+#: Robofly protocol R6 (Dickinson et al. 1999 Fig. 3; reference/insect_data.md 3.2): stroke amplitude,
+#: mid-stroke angle of attack, flip advance/delay as a fraction of the cycle
+ROBOFLY_STROKE_DEG = 160.0
+ROBOFLY_ALPHA_MID_DEG = 40.0
+ROBOFLY_ROTATION_ADVANCE = 0.08
+#: translating-wing check: C_L(45 deg) of the fit (1.80) over 2-3 chords travelled from rest, within 20 %
+ROBOFLY_TRANSLATION_CHORDS = (2.0, 3.0)
+ROBOFLY_TRANSLATION_TOLERANCE = 0.20
+#: Robofly ordering (Dickinson et al. 1999; Sane & Dickinson 2001 R2/R3): advanced and symmetric both well
+#: above delayed; the acceptance margin asked for: at least 20 % above delayed
+ROBOFLY_ROTATION_MARGIN = 0.20

@@ -1,0 +1,72 @@
+"""Wingbeats per wall-second of the default FMAV with the point-vortex tier in the loop (DESIGN 10).
+
+One flight of the vortex tier (2 wings x 16 radial strips, 100 section steps per wingbeat, wake
+decay and amalgamation on), body clamped at hover so the flight length does not depend on a
+controller; the cost of wingbeat 1, 10 and 100 (quick: 1, 3, 6) is measured in that one flight, so a
+wake that is not managed shows up as a rising cost. In the same run: the quasi-steady tier and the
+bare ``mj_step`` of the same model, as ratios, and the vortex tier on one numba thread. Target: >= 10
+wingbeats per wall-second, flat.
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numba
+
+from fmav_mujoco import Simulator
+
+
+def _wingbeat_rate(sim: Simulator, threads: int | None = None) -> float:
+    """Wingbeats per second of the next wingbeat (numba threads for the strip-parallel advance)."""
+    full = numba.config.NUMBA_NUM_THREADS
+    numba.set_num_threads(threads or full)
+    try:
+        t0 = time.perf_counter()
+        sim.step(sim.steps_per_wingbeat)
+        return 1.0 / (time.perf_counter() - t0)
+    finally:
+        numba.set_num_threads(full)
+
+
+def run(quick: bool = False) -> dict:
+    marks = (1, 3, 6) if quick else (1, 10, 100)
+    vortex = Simulator("fmav", aero="vortex", clamp_body=True)
+    vortex.step(1)  # compiles the kernels
+    vortex.reset()
+    qs = Simulator("fmav", clamp_body=True)
+    qs.step(qs.steps_per_wingbeat)
+    spw = qs.steps_per_wingbeat
+    m = qs.model
+    d = mujoco.MjData(m)
+    rows = []
+    done = 0
+    for mark in marks:
+        while done < mark - 1:
+            vortex.step(spw)
+            done += 1
+        v_rate = _wingbeat_rate(vortex)
+        done += 1
+        v_serial = _wingbeat_rate(vortex, threads=1) if mark > 1 else float("nan")
+        done += 1 if mark > 1 else 0
+        q_rate = _wingbeat_rate(qs)
+        t0 = time.perf_counter()
+        for _ in range(spw):
+            mujoco.mj_step(m, d)
+        bare = 1.0 / (time.perf_counter() - t0)
+        n = vortex.aero.n_vortices
+        rows.append((mark, v_rate, v_serial, q_rate, bare, float(n.mean()), int(n.max())))
+    print(f"\nvortex tier in the loop: default FMAV, {vortex.strips.n} strips x {len(vortex.sides)} wings, "
+          f"{vortex.aero.steps_per_wingbeat:.0f} section steps / wingbeat ({spw} physics steps)")
+    print(f"{'wingbeat':>9} {'vortex wb/s':>12} {'1 thread':>9} {'QS wb/s':>9} {'bare wb/s':>10} {'QS/vortex':>10} "
+          f"{'bare/vortex':>12} {'vortices/strip mean, max':>26}")
+    for mark, v_rate, v_serial, q_rate, bare, nm, nx in rows:
+        print(f"{mark:>9d} {v_rate:12.2f} {v_serial:9.2f} {q_rate:9.1f} {bare:10.1f} {q_rate / v_rate:10.1f} "
+              f"{bare / v_rate:12.1f} {nm:18.0f}, {nx:d}")
+    print(f"(vortex wb/s with all {numba.config.NUMBA_NUM_THREADS} numba threads, parallel over strips; "
+          "'1 thread': the next wingbeat on one thread)")
+    flat = rows[-1][1] / rows[1][1]
+    print(f"cost flatness: rate at wingbeat {rows[-1][0]} / wingbeat {rows[1][0]} = {flat:.2f}; "
+          f"target >= 10 wingbeats/s: {'met' if rows[-1][1] >= 10 else 'NOT met'}")
+    return {"rows": rows}

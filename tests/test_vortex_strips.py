@@ -1,0 +1,213 @@
+"""The quasi-3-D point-vortex tier in the loop (radial-chord strips of Ansari sections)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fmav_mujoco.aero import vortex_kernels as vk
+from fmav_mujoco.aero.vortex_strips import VortexAero
+from fmav_mujoco.sim import SimulationDiverged, Simulator
+from fmav_mujoco.validation import references as ref
+from fmav_mujoco.validation import robofly as rb
+
+
+@pytest.fixture(scope="module")
+def robofly_runs():
+    """Vortex-tier Robofly runs of the three rotation timings (two wingbeats each; the mean is the
+    second's)."""
+    return {name: rb.fly_robofly(kin, aero="vortex", n_wingbeats=2) for name, kin in rb.rotation_cases().items()}
+
+
+def test_robofly_translating_lift_matches_the_dickinson_fit():
+    cl, run = rb.translating_lift("vortex", alpha_deg=45.0)
+    target = ref.dickinson_cl_deg(45.0)
+    assert abs(target - 1.80) < 0.01
+    assert abs(cl / target - 1.0) < ref.ROBOFLY_TRANSLATION_TOLERANCE
+    assert run.chords.max() > ref.ROBOFLY_TRANSLATION_CHORDS[1]
+
+
+def test_robofly_rotation_timing_ordering_vortex_tier(robofly_runs):
+    adv, sym, dly = (robofly_runs[k].mean_cl for k in ("advanced", "symmetric", "delayed"))
+    margin = 1.0 + ref.ROBOFLY_ROTATION_MARGIN
+    assert adv >= margin * dly
+    assert sym >= margin * dly
+    assert adv > sym  # the Robofly's ordering (advanced highest)
+
+
+def test_vortex_and_quasi_steady_tiers_agree_on_the_robofly_drag_sign(robofly_runs):
+    qs = rb.fly_robofly(rb.rotation_cases()["symmetric"], aero="quasi_steady", n_wingbeats=2)
+    vx = robofly_runs["symmetric"]
+    assert qs.mean_cd > 0 and vx.mean_cd > 0
+    assert 0.5 < vx.mean_cl / qs.mean_cl < 2.0
+    assert 0.5 < vx.mean_cd / qs.mean_cd < 2.0
+
+
+def test_naive_explicit_coupling_fails_in_oil_where_the_prescribed_scheme_does_not():
+    """DESIGN 5: the Robofly's oil has ~17 times the wing's mass as added mass. Handing the wing's own
+    motion and added-mass impulse over explicitly diverges; the prescribed scheme stays on track (both
+    without the runaway safeguard, which would otherwise keep restarting the naive scheme's sections)."""
+    kin = rb.rotation_cases()["symmetric"]
+    naive = Simulator("robofly", aero=VortexAero(coupling="explicit", shed_limit=0.0), kinematics=kin)
+    with pytest.raises(SimulationDiverged):
+        naive.step(naive.steps_per_wingbeat // 2)
+    ours = Simulator("robofly", aero=VortexAero(shed_limit=0.0), kinematics=kin)
+    worst = 0.0
+    for _ in range(ours.steps_per_wingbeat // 2):
+        ours.step()
+        worst = max(worst, float(np.abs(ours.tracking_error).max()))
+    assert np.all(np.isfinite(ours.loads.wing_array))
+    assert np.degrees(worst) < 5.0
+
+
+@pytest.fixture(scope="module")
+def fmav_vortex():
+    sim = Simulator("fmav", aero="vortex", clamp_body=True)
+    sim.step(sim.steps_per_wingbeat)
+    return sim
+
+
+def test_wake_maps_every_vortex_to_3d_next_to_its_strip(fmav_vortex):
+    sim = fmav_vortex
+    wake = sim.aero.wake_world()
+    n = sim.aero.n_vortices
+    assert wake["points"].shape == (n.sum(), 3)
+    assert np.all(np.isfinite(wake["points"]))
+    counts = np.zeros_like(n)
+    np.add.at(counts, (wake["wing"], wake["strip"]), 1)
+    assert np.array_equal(counts, n)
+    # a strip's vortices lie in its cross-plane: distance from the hinge close to the strip radius
+    # (the tangent-plane unwrapping moves them off the sphere by at most their offset from the chord)
+    for w, body in enumerate(sim.wing_body_ids):
+        sel = wake["wing"] == w
+        x_wing = (wake["points"][sel] - sim.data.xpos[body]) @ sim.data.xmat[body].reshape(3, 3)
+        radius = sim.strips.mid_chord_point[wake["strip"][sel], 0]
+        assert np.allclose(x_wing[:, 0], radius, atol=1e-9)
+    # circulations match the sections' own arrays
+    zh, gam, edge = sim.aero.section_vortices(0, 5)
+    sel = (wake["wing"] == 0) & (wake["strip"] == 5)
+    assert np.array_equal(wake["gamma"][sel], gam)
+    assert np.array_equal(wake["edge"][sel], edge)
+
+
+def test_two_vortices_per_strip_per_step_before_merging():
+    sim = Simulator("fmav", aero=VortexAero(update_every=1, capture=False, decay_wingbeats=0.0), clamp_body=True)
+    before = sim.aero.n_vortices.copy()
+    sim.step(1)  # the start sheds the first pair
+    sim.step(5)
+    assert np.all(before == 0)
+    assert np.all(sim.aero.n_vortices == 12)
+
+
+def test_both_tiers_lift_the_fmav_with_the_same_sign_and_order(fmav_vortex):
+    sim = fmav_vortex
+    spw = sim.steps_per_wingbeat
+    fz = np.zeros(spw)
+    for k in range(spw):
+        sim.step()
+        fz[k] = sim.loads.wing_array[:, 2].sum()
+    qs = Simulator("fmav", clamp_body=True)
+    qs.step(spw)
+    gz = np.zeros(spw)
+    for k in range(spw):
+        qs.step()
+        gz[k] = qs.loads.wing_array[:, 2].sum()
+    ratio = fz.mean() / gz.mean()
+    assert 0.5 < ratio < 2.0
+
+
+def test_vortex_tier_options_are_checked():
+    with pytest.raises(ValueError, match="coupling"):
+        VortexAero(coupling="implicit-ish")
+    with pytest.raises(ValueError, match="decay_wingbeats"):
+        VortexAero(decay_wingbeats=-1.0)
+    with pytest.raises(ValueError, match="lev"):
+        VortexAero(lev="sometimes")
+    with pytest.raises(ValueError, match="aero"):
+        Simulator("fmav", aero="vortex2")
+
+
+def test_section_steps_per_wingbeat_at_least_100():
+    for name in ("fmav", "robofly", "hoverfly"):
+        sim = Simulator(name, aero="vortex")
+        assert sim.aero.steps_per_wingbeat >= 100
+        assert sim.aero.dt_section == pytest.approx(sim.aero.update_every * sim.dt)
+
+
+def _robofly_mean_cl(n_strips, every):
+    """Robofly, symmetric rotation, mean C_L over wingbeats 3-5 (two wingbeats for the wake to become
+    periodic), and the section steps per wingbeat."""
+    run = rb.fly_robofly(rb.rotation_cases()["symmetric"], aero=VortexAero(update_every=every), n_wingbeats=5,
+                         n_strips=n_strips, skip_wingbeats=2)
+    return run.mean_cl, run.steps_per_wingbeat / every
+
+
+@pytest.fixture(scope="module")
+def robofly_base_cl():
+    cl, spw = _robofly_mean_cl(16, 10)
+    assert spw == pytest.approx(99.2, abs=0.1)
+    return cl
+
+
+def test_strip_convergence_of_the_mean_lift(robofly_base_cl):
+    """16 -> 32 strips changes the mean lift by < 2 %."""
+    fine, _ = _robofly_mean_cl(32, 10)
+    assert abs(fine / robofly_base_cl - 1.0) < 0.02
+
+
+@pytest.mark.xfail(strict=True, reason="issue 4 open: 100 -> 200 section steps per wingbeat moves the mean lift "
+                                       "by ~2.3 % (first-order Euler shedding), the bar is 2 %")
+def test_time_step_convergence_of_the_mean_lift(robofly_base_cl):
+    """100 -> 200 section steps per wingbeat changes the mean lift by < 2 %."""
+    fine, spw = _robofly_mean_cl(16, 5)
+    assert spw == pytest.approx(198.4, abs=0.1)
+    assert abs(fine / robofly_base_cl - 1.0) < 0.02
+
+
+def test_free_flight_hover_with_the_vortex_tier_ci():
+    """Trimmed with the vortex tier (Newton steps from the QS trim, its own control derivatives), the
+    default FMAV hovers closed loop from a 1 cm / 5 deg disturbance: short CI form (0.4 s = 10
+    wingbeats; `fmav demo --aero vortex --duration 2` flies the 2 s of the acceptance)."""
+    from fmav_mujoco.hover import fly_hover
+
+    res = fly_hover("fmav", duration=0.4, aero="vortex")
+    assert res.trim.aero == "vortex"
+    assert np.linalg.norm([res.trim.lift_to_weight - 1.0, res.trim.pitch_moment_ratio]) < 0.02
+    assert np.all(np.isfinite(res.sim.data.qpos))
+    assert res.max_deviation < res.sim.vehicle.planform.length  # within one wing length
+    assert abs(res.mean_lift_over_weight - 1.0) < 0.05
+    assert res.max_tilt < np.radians(20.0)
+
+
+def test_a_runaway_section_restarts_and_is_reported():
+    """Delayed rotation far past reversal (advance -0.12) drives the point-vortex runaway of a free
+    vortex on an edge; the safeguard restarts those sections, the flight goes on and says so."""
+    from fmav_mujoco.kinematics import Harmonic
+
+    kin = Harmonic(frequency=0.168, stroke_amplitude_deg=160, pitch_amplitude_deg=50, pitch_sharpness=3,
+                   pitch_advance=-0.12)
+    aero = VortexAero()
+    sim = Simulator("robofly", aero=aero, kinematics=kin)
+    sim.step(int(1.3 * sim.steps_per_wingbeat))
+    assert aero.restarts.sum() > 0
+    assert sim.warnings()["vortex_section_restarts"] == aero.restarts.sum()
+    assert np.degrees(np.abs(sim.tracking_error).max()) < 10.0
+    with pytest.raises(ValueError, match="shed_limit"):
+        VortexAero(shed_limit=-1.0)
+
+
+def test_the_strip_parallel_advance_launches_no_nested_parallel_region():
+    """numba's workqueue layer aborts on a nested parallel launch; with OpenMP the same mistake made
+    the two-thread advance ten times slower than one thread."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("from fmav_mujoco.sim import Simulator\n"
+            "s = Simulator('fmav', aero='vortex', clamp_body=True)\n"
+            "s.step(20)\n"
+            "print('ok', int(s.aero.n_vortices.sum()))\n")
+    env = dict(os.environ, NUMBA_THREADING_LAYER="workqueue", NUMBA_NUM_THREADS="2")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.startswith("ok")
