@@ -98,6 +98,9 @@ def speed(quick: bool = False) -> dict[str, tuple[float, float]]:
         out[k] = (n / t, wingbeats / t)
         print(f"{k:<42} {n / t:10.0f} {wingbeats / t:12.1f} {t / base:15.2f}")
     print(f"episode reset (no recompilation): {1e3 * reset:.2f} ms")
+    best_task = out["task, wingbeat interface (baseline)"][1]
+    print(f"targets: wingbeat interface >= 200 wingbeats/s: {'met' if best_task >= 200 else 'NOT met'} "
+          f"({best_task:.1f}); reset < 0.1 s: {'met' if reset < 0.1 else 'NOT met'}")
     out["reset_s"] = (reset, reset)
     return out
 
@@ -133,6 +136,15 @@ def rewards(quick: bool = False) -> dict:
         print(f"{name:<24} {np.mean(b[0]):9.3f} {np.min(b[0]):6.3f} {np.mean(r[0]):8.3f} {','.join(b[1]):<30} "
               f"{(str(b[2]) + '/' + str(len(seeds))) if indoor else '':>22}")
         out[name] = res
+        base = name.removesuffix("_ci")
+        if quick:
+            continue  # the ci variants are too short for the full tasks' targets
+        if base in ("hover_still", "hover_gust", "step_position", "yaw_turn"):
+            verdict = "met" if np.mean(b[0]) >= 0.7 else "NOT met"
+            print(f"  target baseline mean >= 0.7: {verdict}")
+        elif indoor:
+            need = 4 if len(seeds) == 5 else len(seeds)
+            print(f"  target completed without contact >= {need}/{len(seeds)}: {'met' if b[2] >= need else 'NOT met'}")
     return out
 
 

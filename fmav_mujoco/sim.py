@@ -26,7 +26,7 @@ from numba import njit
 from .aero.quasi_steady import (QuasiSteadyAero, STRIP_COLUMNS, S_ALPHA, S_FORCE_WING, S_FORCE_WORLD,
                                 S_MOMENT_WORLD, S_POINT_WORLD, S_SPEED, W_FORCE_WING, W_FORCE_WORLD, W_MOMENT_WING,
                                 W_MOMENT_WORLD, WING_COLUMNS)
-from .kinematics import Harmonic, Kinematics, I_SPLIT, I_STROKE_AMP, I_STROKE_OFF, harmonic_eval
+from .kinematics import I_SPLIT, I_STROKE_AMP, I_STROKE_OFF, N_PARAMS, Harmonic, Kinematics, harmonic_eval
 from .vehicles import JOINTS, VehicleSpec, load
 from . import _numba_cache
 from . import kinematics as _kinematics
@@ -205,6 +205,40 @@ def _harmonic_servo(params, p, freq, latch, q, qd, qdd, ffv, ffa, act_index, ctr
     """The harmonic kinematics and the servo targets in one call (one dispatch per step)."""
     harmonic_eval(params, p, freq, latch, q, qd, qdd)
     _servo_ctrl(q, qd, qdd, ffv, ffa, act_index, ctrl)
+
+
+_NO_PARAMS = np.zeros((2, N_PARAMS))  # stands in for the harmonic parameters of other kinematics
+
+
+@njit(cache=True, fastmath=False)
+def _phase_step(phase, f_dt, params, harmonic, down, latch):
+    """Advance the wingbeat phase by f_dt (cycles) and latch each wing's half-stroke at its reversal.
+
+    The phase snaps to half-wingbeats so that a whole number of steps per wingbeat stays exact despite
+    round-off (the kernels see the same phase, so their half-stroke test agrees with this one). At a
+    reversal the half-stroke just ended has reached its target and starts the next one, whose target
+    comes from the parameters now in force (params (2, N) harmonic rows; down (2,) bool; latch (2, 2)
+    stroke start and end, rad): amplitude or offset changes never make the stroke angle jump.
+    """
+    p = phase + f_dt
+    snapped = round(2.0 * p) * 0.5
+    if abs(p - snapped) < 1e-9:
+        p = snapped
+    frac = p - math.floor(p)
+    for w in range(2):
+        split = params[w, I_SPLIT] if harmonic else 0.5
+        d = frac < split
+        if d != down[w]:
+            down[w] = d
+            if harmonic:
+                half = 0.5 * params[w, I_STROKE_AMP]
+                off = params[w, I_STROKE_OFF]
+                start = latch[w, 1]
+                if math.isnan(start):
+                    start = off - half if d else off + half
+                latch[w, 0] = start
+                latch[w, 1] = off + half if d else off - half
+    return p
 
 
 class _DataViews:
@@ -515,30 +549,11 @@ class Simulator:
         d.qvel[da:da + 6] = tw
 
     def _advance_phase(self, f_dt: float) -> None:
-        # snap to half-wingbeats so that a whole number of steps per wingbeat stays exact despite
-        # round-off; the kernels see the same phase, so their half-stroke test agrees with this one
-        p = self.phase + f_dt
-        snapped = round(2.0 * p) * 0.5
-        if abs(p - snapped) < 1e-9:
-            p = snapped
-        self.phase = p
         kin = self.kinematics
         harmonic = isinstance(kin, Harmonic)
-        frac = p - math.floor(p)
-        for w in range(2):
-            down = frac < (kin.params[w, I_SPLIT] if harmonic else 0.5)
-            if down != self._down[w]:
-                self._down[w] = down
-                if harmonic:
-                    # the half-stroke just ended reached its target: it starts the next one, whose
-                    # target comes from the parameters now in force; so changes never make phi jump
-                    half = 0.5 * kin.params[w, I_STROKE_AMP]
-                    off = kin.params[w, I_STROKE_OFF]
-                    start = self._phi_latch[w, 1]
-                    if math.isnan(start):
-                        start = off - half if down else off + half
-                    self._phi_latch[w, 0] = start
-                    self._phi_latch[w, 1] = off + half if down else off - half
+        p = _phase_step(self.phase, f_dt, kin.params if harmonic else _NO_PARAMS, harmonic, self._down,
+                        self._phi_latch)
+        self.phase = p
         half_index = math.floor(2.0 * p)
         if half_index != self._half:
             self._half = half_index
