@@ -31,8 +31,9 @@ def _naive(tz, d2, sz, sg, out):
         out[j] = s
 
 
-naive_serial = njit(cache=True)(_naive)
-naive_parallel = njit(cache=True, parallel=True)(_naive)
+# distinct names: two dispatchers of one function would share (and clobber) one numba cache file
+naive_serial = njit(cache=True)(vk._variant(_naive, "naive_serial"))
+naive_parallel = njit(cache=True, parallel=True)(vk._variant(_naive, "naive_parallel"))
 
 
 def numpy_pairs(tz, d2, sz, sg, out, chunk=256):

@@ -66,7 +66,8 @@ def run(quick: bool = False) -> dict:
               f"{bare / v_rate:12.1f} {nm:18.0f}, {nx:d}")
     print(f"(vortex wb/s with all {numba.config.NUMBA_NUM_THREADS} numba threads, parallel over strips; "
           "'1 thread': the next wingbeat on one thread)")
-    flat = rows[-1][1] / rows[1][1]
-    print(f"cost flatness: rate at wingbeat {rows[-1][0]} / wingbeat {rows[1][0]} = {flat:.2f}; "
-          f"target >= 10 wingbeats/s: {'met' if rows[-1][1] >= 10 else 'NOT met'}")
+    # flatness against the bare step measured next to it: machine noise moves both alike
+    flat = (rows[-1][4] / rows[-1][1]) / (rows[1][4] / rows[1][1])
+    print(f"cost flatness: (bare / vortex time ratio) at wingbeat {rows[-1][0]} over wingbeat {rows[1][0]} = "
+          f"{flat:.2f} (1 = flat); target >= 10 wingbeats/s: {'met' if rows[-1][1] >= 10 else 'NOT met'}")
     return {"rows": rows}

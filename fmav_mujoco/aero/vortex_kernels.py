@@ -153,24 +153,25 @@ def _pair_sums(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y):
             out_y[j0 + j] = ay[j]
 
 
-#: the pair kernel on all cores (large sections) and on one (small sections, or inside a loop that
-#: is already parallel over strips)
-pair_sums = njit(cache=True, fastmath=False, parallel=True)(_pair_sums)
-pair_sums_serial = njit(cache=True, fastmath=False)(_pair_sums)
-
-
 def _variant(fn, name: str, **bindings):
     """A copy of the plain function ``fn`` named ``name`` whose globals bind ``bindings``: one source,
     several compiled variants (each its own numba cache entry, keyed on the name). Used where a kernel
     must exist with and without a reference to the multi-threaded pair kernel -- a parallel kernel
     merely reachable from inside a parallel region is a nested launch, and passing kernels as
-    arguments would stop numba from caching."""
+    arguments would stop numba from caching. Two dispatchers of the *same* function would share one
+    cache file (numba names it after the function), so a serial caller could load parallel code."""
     g = dict(fn.__globals__)
     g.update(bindings)
     out = types.FunctionType(fn.__code__, g, name, fn.__defaults__, fn.__closure__)
     out.__qualname__ = name
     out.__doc__ = fn.__doc__
     return out
+
+
+#: the pair kernel on all cores (large sections) and on one (small sections, or inside a loop that
+#: is already parallel over strips)
+pair_sums = njit(cache=True, fastmath=False, parallel=True)(_variant(_pair_sums, "pair_sums"))
+pair_sums_serial = njit(cache=True, fastmath=False)(_variant(_pair_sums, "pair_sums_serial"))
 
 
 @njit(cache=True, fastmath=False)
