@@ -147,6 +147,31 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     raise ValueError(f"unknown experiment {args.name!r}; available: inertia-vs-aero")
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from .experiments.runner import run_scenario
+    from .experiments.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.ci:
+        scenario = scenario.ci_form()
+    if args.duration is not None:
+        if not (math.isfinite(args.duration) and args.duration > 0):
+            raise ValueError(f"--duration {args.duration} must be positive")
+        scenario.duration = args.duration
+        scenario.events = [e for e in scenario.events if e.time < args.duration]
+    out = Path(args.out) if args.out else Path("results") / scenario.name
+    res = run_scenario(scenario, out, progress=_print)
+    sm = res.summary
+    _print(_table([("scenario", f"{sm['name']} ({sm['aero']}, controller {sm['controller']})"),
+                   ("simulated", f"{sm['duration_s']:.2f} s, {sm['wingbeats']} wingbeats "
+                                 f"({sm['wingbeats_per_second']:.0f} wingbeats/s)"),
+                   ("final / max position error", f"{100 * sm['final_position_error_m']:.2f} / "
+                                                  f"{100 * sm['max_position_error_m']:.2f} cm"),
+                   ("max tilt", f"{math.degrees(sm['max_tilt_rad']):.1f} deg"),
+                   ("results", str(out))]))
+    return 0
+
+
 def cmd_fly(args: argparse.Namespace) -> int:
     from .tasks.runner import run_episode
     from .viz.cli_commands import check_record_path
@@ -206,6 +231,12 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--out-dir", default=".")
     x.add_argument("--record", default=None, metavar="PATH", help="also write a rerun recording of the flight (.rrd)")
     x.set_defaults(func=cmd_experiment)
+    r = sub.add_parser("run", help="fly a scenario file (TOML); writes states/loads CSV, summary.json, flight.png")
+    r.add_argument("scenario", help="scenario file (.toml), see fmav_mujoco/experiments/scenario.py")
+    r.add_argument("--out", default=None, metavar="DIR", help="results folder (default results/<name>)")
+    r.add_argument("--ci", action="store_true", help="the scenario's short [ci] form")
+    r.add_argument("--duration", type=float, default=None, help="override the duration, s")
+    r.set_defaults(func=cmd_run)
     fl = sub.add_parser("fly", help="fly one episode of a task suite task; writes a .npz recording")
     fl.add_argument("task", help="task name, e.g. hover_still or hover_still_ci (see fmav_mujoco.tasks.ALL_TASKS)")
     fl.add_argument("--controller", default="baseline", choices=["baseline", "random"])

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fmav_mujoco.aero import vortex_kernels as vk
 from fmav_mujoco.aero.vortex_strips import VortexAero
 from fmav_mujoco.sim import SimulationDiverged, Simulator
 from fmav_mujoco.validation import references as ref

@@ -183,6 +183,9 @@ def pair_sums_auto(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y):
         pair_sums_serial(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y)
 
 
+pair_kernel = velocities = None  # bound per compiled variant by _variant (see below)
+
+
 def _induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, vel, zeta, img, rbuf):
     """Inertial velocity (complex) of every free vortex: plate motion, all other vortices, all images.
 
