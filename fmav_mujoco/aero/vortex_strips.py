@@ -201,7 +201,7 @@ def _sections_advance(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, 
 
 
 @njit(cache=True, fastmath=False)
-def _assemble(xpos, xmat, wing_body, geom, flex, pk, kin0, rows, circ, rho, nc_mode, strip_out, wing_out):
+def _assemble(xpos, xmat, wing_body, geom, flex, pk, circ, rho, nc_mode, strip_out, wing_out):
     """Section loads to 3-D: per-strip forces at mid-chord, per-wing force and moment about the hinge.
 
     circ (ns, 3): the held section loads in plate axes (t, n force N/m; moment N m/m, CCW).
@@ -307,13 +307,13 @@ def _hold_section_loads(rows, kin_mid_th, nc_mode, raw, count, circ):
 
 @njit(cache=True, fastmath=False)
 def vortex_strip_step(xpos, xmat, cvel, xaxis, qvel, qacc, subtree_com, jnt, dof, qd_ref, qdd_ref, wing_body,
-                      base_body, base_dof, root_body, wind, geom, rho, acc, flex, advance, dt_sec, started, nc_mode,
-                      pk, th_mid, prm, st, z, gam, edge, work, rbuf, taken, kin0, kin1, rows, raw, n_advanced, circ,
-                      shed_limit, restarts, strip_out, wing_out, status):
+                      base_body, base_dof, root_body, wind, geom, rho, acc, flex, advance, dt_sec, nc_mode, pk, th_mid,
+                      prm, st, z, gam, edge, work, rbuf, taken, kin0, kin1, rows, raw, n_advanced, circ, shed_limit,
+                      restarts, strip_out, wing_out, status):
     """One physics step of the vortex tier (one numba call; the section advance is parallel).
 
     advance: whether the sections take a section step of dt_sec now (else the held circulatory
-    loads are reused). status[0] = the first failing section (-1 if none), status[1] = its error code.
+    loads are reused); n_advanced: section steps taken so far (0: the first one starts from rest). status[0] = the first failing section (-1 if none), status[1] = its error code.
     Returns False on any failure.
     """
     status[0] = -1
@@ -322,6 +322,7 @@ def vortex_strip_step(xpos, xmat, cvel, xaxis, qvel, qacc, subtree_com, jnt, dof
     _plate_kinematics(xpos, xmat, cvel, xaxis, subtree_com, wing_body, base_body, root_body, jnt, qd_ref, nc_mode == 0,
                       wind, geom, acc, flex, pk)
     if advance:
+        started = n_advanced > 0
         _advance_plate(pk, kin0, kin1, dt_sec, started)
         for s in range(pk.shape[0]):
             th_mid[s] = 0.5 * (kin0[s, 2] + kin1[s, 2]) if started else kin1[s, 2]
@@ -332,7 +333,7 @@ def vortex_strip_step(xpos, xmat, cvel, xaxis, qvel, qacc, subtree_com, jnt, dof
             status[0] = bad
             status[1] = int(rows[bad, vk.O_ERR])
             return False
-    return _assemble(xpos, xmat, wing_body, geom, flex, pk, kin0, rows, circ, rho, nc_mode, strip_out, wing_out)
+    return _assemble(xpos, xmat, wing_body, geom, flex, pk, circ, rho, nc_mode, strip_out, wing_out)
 
 
 @njit(cache=True, fastmath=False)
@@ -532,7 +533,6 @@ class VortexAero:
         self._z[:] = 0.0
         self._gam[:] = 0.0
         self._circ[:] = 0.0
-        self._started = False
         self._count = 0
         self._n_advanced = 0
         self._raw[:] = 0.0
@@ -547,15 +547,14 @@ class VortexAero:
         advance = (self._count % self.update_every) == 0
         v = sim.views
         ok = vortex_strip_step(v.xpos, v.xmat, v.cvel, v.xaxis, v.qvel, v.qacc, v.subtree_com, sim.wing_joint_ids,
-                               sim.wing_dof_ids, sim.reference_qd, sim.reference_qdd, sim.wing_body_ids, sim.base_body_id, sim.base_dof,
-                               sim.root_body_id, sim.wind_world, self._geom, self._rho, self._acc, sim.strip_flex,
-                               advance, self.dt_section, self._started, self._nc_mode, self._pk, self._th_mid,
-                               self._prm, self._st, self._z, self._gam, self._edge, self._work, self._rbuf,
-                               self._taken, self._kin0, self._kin1, self.rows, self._raw, self._n_advanced,
-                               self._circ, self.shed_limit, self.restarts, sim.loads.strip_array,
+                               sim.wing_dof_ids, sim.reference_qd, sim.reference_qdd, sim.wing_body_ids,
+                               sim.base_body_id, sim.base_dof, sim.root_body_id, sim.wind_world, self._geom,
+                               self._rho, self._acc, sim.strip_flex, advance, self.dt_section, self._nc_mode,
+                               self._pk, self._th_mid, self._prm, self._st, self._z, self._gam, self._edge,
+                               self._work, self._rbuf, self._taken, self._kin0, self._kin1, self.rows, self._raw,
+                               self._n_advanced, self._circ, self.shed_limit, self.restarts, sim.loads.strip_array,
                                sim.loads.wing_array, self._status)
         if advance:
-            self._started = True
             self._n_advanced += 1
         self._count += 1
         if self._status[0] >= 0:

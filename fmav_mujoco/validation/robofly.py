@@ -148,9 +148,3 @@ def rotation_timing_study(advances, aero="quasi_steady", n_wingbeats: float = 3.
         cl.append(run.mean_cl)
         cd.append(run.mean_cd)
     return np.array(cl), np.array(cd)
-
-
-def dickinson_translational_cl(alpha_deg: float) -> float:
-    """The Dickinson et al. 1999 fit (the published reference, in :mod:`references`)."""
-    return ref.dickinson_cl_deg(alpha_deg)
-

@@ -62,11 +62,12 @@ def write_robofly_validation(out_dir: str | Path, wingbeats: float = 3.0,
 
     say("  translating wing at 45 deg, both tiers ...")
     trans = {}
+    robofly = rb.load("robofly")
     fig, ax = plt.subplots(figsize=(7, 4))
     for tier, style in zip(TIERS, ("--", "-")):
         cl, r = rb.translating_lift(tier, 45.0)
         trans[tier] = cl
-        q = 0.5 * rb.load("robofly").fluid_density * rb.load("robofly").planform.area * np.maximum(r.speed_r2, 1e-9) ** 2
+        q = 0.5 * robofly.fluid_density * robofly.planform.area * np.maximum(r.speed_r2, 1e-9) ** 2
         sel = r.chords > 0.2
         ax.plot(r.chords[sel], (r.lift / q)[sel], style, label=f"{tier}: mean {cl:.2f} over 2-3 chords")
     target = ref.dickinson_cl_deg(45.0)
