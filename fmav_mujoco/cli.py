@@ -106,6 +106,18 @@ def cmd_trim(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    if args.suite == "all":
+        from .validation.report import format_value, write_report
+
+        rep = write_report(args.out_dir, quick=args.quick, progress=_print)
+        width = max(len(r.name) for r in rep.results)
+        for r in rep.results:
+            _print(f"  {'PASS' if r.passed else 'FAIL'}  {r.name:<{width}}  measured {format_value(r.measured)}  "
+                   f"reference {format_value(r.reference)}  ({r.criterion}, tol {format_value(r.tolerance)})")
+        _print(f"{rep.passed} of {len(rep.results)} checks passed in {rep.wall_time:.0f} s"
+               + (f"; FAILED: {', '.join(r.name for r in rep.failed)}" if rep.failed else ""))
+        _print(f"wrote {rep.markdown}, {rep.html}, {rep.json} and {len(rep.figures)} figures")
+        return 1 if (args.strict and rep.failed) else 0
     if args.suite == "section":
         from .validation.section_plots import write_section_validation
 
@@ -133,7 +145,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
             _print(f"  {tier} mean C_L by advance: {pairs}")
         _print(f"wrote {path}")
         return 0
-    raise ValueError(f"unknown validation suite {args.suite!r}; available: section, beam, robofly, sweep-rotation")
+    raise ValueError(f"unknown validation suite {args.suite!r}; available: all, section, beam, robofly, "
+                     "sweep-rotation")
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -160,16 +173,31 @@ def cmd_run(args: argparse.Namespace) -> int:
         scenario.duration = args.duration
         scenario.events = [e for e in scenario.events if e.time < args.duration]
     out = Path(args.out) if args.out else Path("results") / scenario.name
-    res = run_scenario(scenario, out, progress=_print)
+    res = run_scenario(scenario, out, progress=_print, record=args.record)
     sm = res.summary
-    _print(_table([("scenario", f"{sm['name']} ({sm['aero']}, controller {sm['controller']})"),
-                   ("simulated", f"{sm['duration_s']:.2f} s, {sm['wingbeats']} wingbeats "
-                                 f"({sm['wingbeats_per_second']:.0f} wingbeats/s)"),
-                   ("final / max position error", f"{100 * sm['final_position_error_m']:.2f} / "
-                                                  f"{100 * sm['max_position_error_m']:.2f} cm"),
-                   ("max tilt", f"{math.degrees(sm['max_tilt_rad']):.1f} deg"),
-                   ("results", str(out))]))
+    rows = [("scenario", f"{sm['name']} ({sm['aero']}, controller {sm['controller']})"),
+            ("simulated", f"{sm['duration_s']:.2f} s, {sm['wingbeats']} wingbeats "
+                          f"({sm['wingbeats_per_second']:.0f} wingbeats/s)"),
+            ("final / max position error", f"{100 * sm['final_position_error_m']:.2f} / "
+                                           f"{100 * sm['max_position_error_m']:.2f} cm"),
+            ("max tilt", f"{math.degrees(sm['max_tilt_rad']):.1f} deg"),
+            ("final heading", f"{math.degrees(sm['final_euler_rad'][2]):.1f} deg"),
+            ("final wingbeat-mean velocity", " ".join(f"{v:+.3f}" for v in sm["final_wingbeat_mean_velocity_m_s"])
+             + " m/s")]
+    if "arena" in sm:
+        a = sm["arena"]
+        touch = "CONTACT" if a["contact"] else "no contact"
+        rows.append(("obstacles", f"{a['kind']}, {a['obstacles']} obstacle(s): min clearance "
+                                  f"{100 * a['min_clearance_m']:.1f} cm, {touch}"))
+    rows.append(("results", f"{out} ({', '.join(sm['files'])})"))
+    _print(_table(rows))
     return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .experiments.sweep import run_cli
+
+    return run_cli(args, prog="fmav sweep")
 
 
 def cmd_fly(args: argparse.Namespace) -> int:
@@ -218,11 +246,14 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--record", default=None, metavar="PATH", help="record two clamped wingbeats at the trim (.rrd)")
     t.set_defaults(func=cmd_trim)
     v = sub.add_parser("validate", help="validation cases against their references, as PNG figures")
-    v.add_argument("suite", choices=["section", "beam", "robofly", "sweep-rotation"],
-                   help="section: the 2-D point-vortex model; beam: the lumped wing beam; robofly: both aero "
+    v.add_argument("suite", choices=["all", "section", "beam", "robofly", "sweep-rotation"],
+                   help="all: every check and figure as one report (validation_report.md/.html/.json); section: "
+                        "the 2-D point-vortex model; beam: the lumped wing beam; robofly: both aero "
                         "tiers on the Robofly (C_L, C_D vs cycle, translating wing, table); sweep-rotation: mean "
                         "lift vs rotation timing")
-    v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .)")
+    v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .; created by 'all')")
+    v.add_argument("--quick", action="store_true", help="all: the cheap checks and figures only (seconds)")
+    v.add_argument("--strict", action="store_true", help="all: exit with status 1 if any check fails")
     v.set_defaults(func=cmd_validate)
     x = sub.add_parser("experiment", help="scripted experiments")
     x.add_argument("name", choices=["inertia-vs-aero"], help="inertia-vs-aero: the seed's Figure 6")
@@ -231,12 +262,21 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--out-dir", default=".")
     x.add_argument("--record", default=None, metavar="PATH", help="also write a rerun recording of the flight (.rrd)")
     x.set_defaults(func=cmd_experiment)
-    r = sub.add_parser("run", help="fly a scenario file (TOML); writes states/loads CSV, summary.json, flight.png")
+    r = sub.add_parser("run", help="fly a scenario file (TOML); writes states/loads CSV (+ Parquet), summary.json, "
+                                        "flight.png, optionally flight.rrd")
     r.add_argument("scenario", help="scenario file (.toml), see fmav_mujoco/experiments/scenario.py")
     r.add_argument("--out", default=None, metavar="DIR", help="results folder (default results/<name>)")
     r.add_argument("--ci", action="store_true", help="the scenario's short [ci] form")
     r.add_argument("--duration", type=float, default=None, help="override the duration, s")
+    r.add_argument("--record", nargs="?", const=True, default=None, metavar="PATH",
+                   help="also write a rerun recording (default OUT/flight.rrd; or [output] rerun = true)")
     r.set_defaults(func=cmd_run)
+    sw = sub.add_parser("sweep", help="a parametric sweep file (TOML): grid or Latin hypercube, clamped or free "
+                                      "flight, local pool or Dask; resumable (one JSON per point in --out)")
+    from .experiments.sweep import add_arguments as add_sweep_arguments
+
+    add_sweep_arguments(sw)
+    sw.set_defaults(func=cmd_sweep)
     fl = sub.add_parser("fly", help="fly one episode of a task suite task; writes a .npz recording")
     fl.add_argument("task", help="task name, e.g. hover_still or hover_still_ci (see fmav_mujoco.tasks.ALL_TASKS)")
     fl.add_argument("--controller", default="baseline", choices=["baseline", "random"])

@@ -87,6 +87,10 @@ class Strips:
         return np.stack([self.radius * np.cos(ang), self.radius * np.sin(ang), np.zeros_like(f)], axis=1)
 
 
+#: strip sets by (outline, beta, n, kind, spacing); see :meth:`Planform.strips`
+_STRIP_MEMO: dict = {}
+
+
 class Planform:
     """A wing outline in the wing frame, with its area, moments and strips.
 
@@ -252,6 +256,9 @@ class Planform:
 
         kind: "radial" (annuli about the hinge; default) or "straight" (slabs normal to the span);
         spacing: "uniform" or "cosine" (finer at root and tip).
+
+        A strip set takes a few tenths of a second to build (exact moments of the polygon), so it is
+        memoised per outline in the process; its arrays are read-only (copy to change them).
         """
         if int(n) != n or n < 1:
             raise ValueError(f"number of strips n = {n!r} must be a positive integer")
@@ -260,6 +267,19 @@ class Planform:
             raise ValueError(f"strip kind = {kind!r}; allowed: 'radial', 'straight'")
         if spacing not in ("uniform", "cosine"):
             raise ValueError(f"strip spacing = {spacing!r}; allowed: 'uniform', 'cosine'")
+        key = (self.outline.shape, self.outline.tobytes(), repr(self._beta), n, kind, spacing)
+        memo = _STRIP_MEMO.get(key)
+        if memo is None:
+            memo = self._build_strips(n, kind, spacing)
+            for value in vars(memo).values():
+                if isinstance(value, np.ndarray):
+                    value.flags.writeable = False
+            if len(_STRIP_MEMO) >= 64:
+                _STRIP_MEMO.pop(next(iter(_STRIP_MEMO)))
+            _STRIP_MEMO[key] = memo
+        return memo
+
+    def _build_strips(self, n: int, kind: str, spacing: str) -> Strips:
         if kind == "straight":
             lo, hi = self.root, self.length
         else:

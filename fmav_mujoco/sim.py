@@ -46,12 +46,16 @@ class NoAero:
     name = "none"
 
     def bind(self, sim) -> None:
-        pass
+        self._arrays = (sim.loads.strip_array, sim.loads.wing_array)
 
     def reset(self) -> None:
-        pass
+        for arr in self._arrays:
+            arr[:] = 0.0
 
     def step(self, sim) -> bool:
+        if sim.structure is not None:  # the structure tier adds its fluid loads into them: zero every step
+            for arr in self._arrays:
+                arr.fill(0.0)
         return True
 
 
@@ -371,6 +375,10 @@ class Simulator:
         self.structure = structure
         if structure is not None:
             structure.bind(self)
+        # the wrench handed to qfrc_applied: the structure's (aero plus elastic root reaction) if it has one
+        self._hinge_wrench = getattr(structure, "hinge_wrench", None)
+        if self._hinge_wrench is None:
+            self._hinge_wrench = self.loads.wing_array
         self.kinematics = kinematics or self.vehicle.default_kinematics
         self.set_kinematics(self.kinematics)
         self.reset()
@@ -512,7 +520,7 @@ class Simulator:
             raise SimulationDiverged(
                 f"the wing structure became non-finite at step time {self.data.time:.6f} s (wingbeat {self.wingbeat})")
         v = self.views
-        wrench_to_qfrc(self.loads.wing_array, v.xpos, v.xmat, v.xaxis, v.xanchor, self.wing_body_ids,
+        wrench_to_qfrc(self._hinge_wrench, v.xpos, v.xmat, v.xaxis, v.xanchor, self.wing_body_ids,
                        self.wing_joint_ids, self.wing_dof_ids, self.base_body_id, self.base_dof, v.qfrc_applied)
 
     def finish_step(self, time_before: float) -> None:

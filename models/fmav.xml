@@ -40,8 +40,9 @@
     <numeric name="fmav/pitch_sharpness" data="3"/>
     <!-- flexible wing (structure="flexible"): EI(x) = EI_root exp(-decay x/R), likewise GJ; first bending
          mode about 205 Hz and first torsion mode about 255 Hz, 8 and 10 times the wingbeat (a carbon-spar
-         wing; insects sit at 2.6-6, reference/structure.md 4.4, but a third of this stiffness - bending at
-         4.8 times the wingbeat - grows an aeroelastic oscillation within ten wingbeats in this model);
+         wing; insects sit at 2.6-6, reference/structure.md 4.4, but half of this stiffness grows an
+         aeroelastic oscillation (tip 7 mm to 45 mm) within ten wingbeats in this model with the elastic
+         root reaction fed back to MuJoCo, a third without it; with the aerodynamics off both stay bounded);
          3 % modal damping -->
     <numeric name="fmav/wing_EI_root" data="3e-3"/>
     <numeric name="fmav/wing_EI_decay" data="2"/>

@@ -16,8 +16,11 @@ def fmav():
 
 @pytest.fixture(scope="session")
 def fmav_trim(fmav):
-    from fmav_mujoco.control.trim import control_derivatives, trim
+    """The default FMAV's trim, shared with the validation checks (``checks.fmav_trim``, cached)."""
+    from fmav_mujoco.control.trim import control_derivatives
+    from fmav_mujoco.validation.checks import fmav_trim as cached_trim
 
-    result = trim(fmav)
-    control_derivatives(result, fmav)
+    vehicle, result = cached_trim()
+    if result.derivatives is None:
+        control_derivatives(result, vehicle)
     return result

@@ -6,18 +6,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from fmav_mujoco import Simulator, vehicles
-from fmav_mujoco.control.trim import TrimError, measure_wrench, trim
+from fmav_mujoco import vehicles
+from fmav_mujoco.control.trim import TrimError, trim
+from fmav_mujoco.validation import checks
 
 
 def _check_trim(vehicle, result):
-    # re-measure with a new simulator: the trim's own numbers are not trusted
-    f, m = measure_wrench(Simulator(vehicle, kinematics=result.kinematics.replace(), clamp_body=True), wingbeats=2)
-    weight = vehicle.weight
-    assert f[2] == pytest.approx(weight, rel=0.01)
-    assert abs(m[1]) < 0.01 * weight * vehicle.planform.length
-    assert abs(f[0]) < 0.01 * weight
-    return f, m
+    # re-measured with a new simulator (the trim's own numbers are not trusted): Fz = W within 1 %,
+    # |My| < 1 % W R, |Fx| < 1 % W (the validation report's weight-support checks)
+    results = checks.trim_checks(vehicle, result)
+    for r in results:
+        assert r.passed, r
+    return results[0].data["force"], results[0].data["moment"]
 
 
 def test_trim_of_the_default_fmav(fmav, fmav_trim):

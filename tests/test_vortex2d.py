@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from fmav_mujoco import SimulationDiverged
-from fmav_mujoco.aero.vortex2d import (Amalgamation, PlateState, VortexSection, impulsive_start, pivoting_motion,
+from fmav_mujoco.aero.vortex2d import (Amalgamation, PlateState, VortexSection, impulsive_start,
                                        section_motion_from_kinematics)
+from fmav_mujoco.validation import checks
 from fmav_mujoco.validation import references as ref
 
 U, C, RHO = 1.0, 1.0, 1.0
@@ -19,97 +20,56 @@ def _attached_start(alpha_deg, dt=0.0125, chords=40.0, merge=Amalgamation()):
     return sec, h
 
 
-@pytest.fixture(scope="module")
-def start_5deg():
-    return _attached_start(5.0)
-
-
-def test_steady_limit_kutta_joukowski(start_5deg):
-    _, h = start_5deg
-    cl = h.force.imag / (0.5 * RHO * U**2 * C)
-    assert cl[-1] == pytest.approx(ref.kutta_joukowski_cl(math.radians(5.0)), rel=0.02)
+def test_steady_limit_kutta_joukowski():
+    r = checks.section_steady_limit()  # 2 pi sin(alpha) within 2 % by 40 chords
+    assert r.passed, r
+    h = r.data["history"]
     # drag vanishes as the wake leaves (leading-edge suction is part of the impulse force)
     assert abs(h.force.real[-1]) / abs(h.force.imag[-1]) < 0.01
 
 
-def test_wagner_jones(start_5deg):
-    _, h = start_5deg
-    s = 2.0 * U * h.t_force / C
-    phi = h.force.imag / (0.5 * RHO * U**2 * C) / ref.kutta_joukowski_cl(math.radians(5.0))
-    window = (s >= 1.0) & (s <= 40.0)
-    assert np.abs(phi[window] - ref.wagner_jones(s[window])).max() < 0.03
+def test_wagner_jones():
+    r = checks.section_wagner()  # R.T. Jones' approximation within 0.03 for s in [1, 40]
+    assert r.passed, r
+    h = r.data["history"]
     # the leading-edge suction parameter follows the same curve toward sin(alpha)
     assert h.lesp[-1] == pytest.approx(math.sin(math.radians(5.0)), rel=0.02)
 
 
 def test_added_mass_of_a_plate_accelerated_normal_to_itself():
-    acc = 3.0
-    mot = pivoting_motion(lambda t: (0.0, 0.0), lambda t: (0.5 * acc * t * t, acc * t), lambda t: (0.0, 0.0), C)
-    sec = VortexSection(C, 0.01, rho=RHO, te_shedding=False)
-    h = sec.run(mot, 50)
-    np.testing.assert_allclose(h.force.imag, -ref.plate_added_mass(C, RHO) * acc, rtol=1e-9)
+    r = checks.section_added_mass()  # rho pi c^2/4 x acceleration, rtol 1e-9
+    assert r.passed, r
+    sec, h = r.data["section"], r.data["history"]
     assert sec.n == 0 and np.all(h.force_circ == 0)
 
 
 def test_added_inertia_in_pitch():
-    alpha_dd = 2.0
-    mot = pivoting_motion(lambda t: (0.0, 0.0), lambda t: (0.0, 0.0), lambda t: (0.5 * alpha_dd * t * t, alpha_dd * t),
-                          C, pivot=0.5)
-    h = VortexSection(C, 0.01, rho=RHO, te_shedding=False).run(mot, 40)
-    np.testing.assert_allclose(h.moment, -ref.plate_added_inertia_midchord(C, RHO) * alpha_dd, rtol=1e-9)
-
-
-def _far_field_circulation(sec, radius, n=4096):
-    ang = 2 * np.pi * np.arange(n) / n
-    pts = radius * np.exp(1j * ang)
-    vel = sec.field_velocity(pts)
-    tangent = 1j * np.exp(1j * ang)
-    return float(np.sum((vel.real * tangent.real + vel.imag * tangent.imag)) * radius * 2 * np.pi / n)
+    r = checks.section_added_inertia()  # rho pi c^4/128 x pitch acceleration, rtol 1e-9
+    assert r.passed, r
 
 
 def test_kelvin_total_circulation_is_zero():
-    sec = VortexSection(C, 0.02, rho=RHO, lev="kutta", u_ref=U, merge=Amalgamation(limit=120, hard=160),
-                        substep_tol=0.01)
-    mot = impulsive_start(U, 45.0, C)
-    sec.start(mot(0.0))
-    for i in range(300):
-        sec.step(mot((i + 1) * 0.02))
-        if i % 60 == 59:
-            z, gam, _ = sec.vortices()
-            shed = np.abs(gam).sum()
-            gamma_bound = -gam.sum()
-            # circulation on a contour enclosing plate and wake, from the velocity field itself
-            total = _far_field_circulation(sec, radius=4.0 * np.abs(z - 0).max())
-            assert abs(total) < 1e-12 * shed
-            assert abs(gamma_bound + gam.sum()) <= 1e-12 * shed
+    r = checks.section_kelvin()  # to 1e-12 of the total shed |Gamma| through merging and sub-steps
+    assert r.passed, r
+    sec = r.data["section"]
     assert sec.st[13] > 0  # merging happened along the way
     assert np.max(sec.st) >= 0  # state stays finite
 
 
 def test_dickinson_goetz_delayed_stall_at_45_deg():
-    sec = VortexSection(C, 0.02, rho=RHO, lev="kutta", u_ref=U)
-    h = sec.run(impulsive_start(U, 45.0, C), 300)
-    x = U * h.t_force / C
-    cl = h.force.imag / (0.5 * RHO * U**2 * C)
-    early = cl[(x >= 0.5) & (x <= 1.5)].mean()
-    late = cl[(x >= 4.5) & (x <= 5.5)].mean()
-    lo, hi = ref.DICKINSON_GOETZ_RATIO_BAND
-    assert lo <= early / late <= hi
+    r = checks.section_dickinson_goetz()  # C_L(0.5-1.5) / C_L(4.5-5.5 chords) in [1.3, 2.0]
+    assert r.passed, r
+    h, x, cl = r.data["history"], r.data["x"], r.data["cl"]
     assert np.abs(cl[x > 0.2]).max() < 6.0  # no spikes
     # the resultant is close to normal to the plate once the leading edge sheds
     ft, fn = h.body_components()
     assert np.abs(ft[x > 0.5]).mean() < 0.2 * np.abs(fn[x > 0.5]).mean()
 
 
-@pytest.mark.parametrize("alpha", [5.0, 10.0, 13.0])
+@pytest.mark.parametrize("alpha", checks.SECTION_NO_DELAY_ANGLES)
 def test_no_lev_and_no_lift_delay_below_the_stall_angle(alpha):
-    crit = math.sin(math.radians(ref.DICKINSON_GOETZ_STALL_DEG))
-    sec = VortexSection(C, 0.02, rho=RHO, lev="lesp", lesp_crit=crit, u_ref=U)
-    h = sec.run(impulsive_start(U, alpha, C), 300)
-    x = U * h.t_force / C
-    cl = h.force.imag / (0.5 * RHO * U**2 * C)
-    assert np.count_nonzero(sec.vortices()[2] == 1) == 0
-    assert cl[(x >= 0.5) & (x <= 1.5)].mean() < cl[(x >= 4.5) & (x <= 5.5)].mean()
+    r = checks.section_no_delay_below_stall(alpha)  # no LEV, early lift below late lift
+    assert r.passed, r
 
 
 def test_lesp_gating_sheds_above_the_critical_value():
@@ -123,17 +83,8 @@ def test_lesp_gating_sheds_above_the_critical_value():
 
 def test_quasi_steady_rotational_limit():
     """Two pivots, same slow pitch rate: the circulatory normal forces differ by pi (x0_b - x0_a) rho U Omega c^2."""
-    omega, dt = 0.002, 0.025
-
-    def normal_force(pivot):
-        mot = pivoting_motion(lambda t: (-U * t, -U), lambda t: (0.0, 0.0),
-                              lambda t: (-math.radians(5.0) - omega * t, -omega), C, pivot=pivot)
-        h = VortexSection(C, dt, rho=RHO, lev="none", u_ref=U, merge=Amalgamation()).run(mot, 1600)
-        return h.body_components("force_circ")[1][-1]
-
-    diff = normal_force(0.0) - normal_force(0.5)
-    expected = ref.rotational_normal_force(RHO, U, omega, C, 0.0) - ref.rotational_normal_force(RHO, U, omega, C, 0.5)
-    assert diff == pytest.approx(expected, rel=0.03)
+    r = checks.section_rotational_limit()  # within 3 %
+    assert r.passed, r
 
 
 def test_wake_management_at_5_deg_over_100_chords():
@@ -145,6 +96,33 @@ def test_wake_management_at_5_deg_over_100_chords():
     m = x >= 10.0
     mean_m, mean_f = managed.force.imag[m].mean(), free.force.imag[m].mean()
     assert abs(mean_m - mean_f) < 0.005 * abs(mean_f)
+
+
+def test_wake_management_at_45_deg_over_100_chords():
+    """Both edges shedding (a vortex street): Spalart merging beyond a chord from the plate keeps the
+    count bounded and the mean lift and drag over 10-100 chords within 3 % of the unmanaged wake's
+    (measured -0.3 % at dt = 0.05 c/U, -2.5 % at 0.04: the street is chaotic, single runs scatter)."""
+    r = checks.section_wake_management_45()
+    assert r.passed, r
+
+
+@pytest.mark.xfail(strict=True, reason="issue 3 open: 0.01 -> 0.005 c/U changes the 45 deg lift history by 5.8 % "
+                                       "RMS over 8 chords (7 % over 0.5-3 chords), the bar is 2 %")
+def test_time_step_convergence_at_45_deg():
+    r = checks.section_time_step_convergence_45()
+    assert r.passed, r
+
+
+@pytest.mark.parametrize("steps_per_cycle", checks.HOVER_STRESS_STEPS)
+@pytest.mark.parametrize("timing", sorted(ref.WANG_HOVER_PHASES))
+def test_hover_stress_wang_birch_dickinson(timing, steps_per_cycle):
+    """Both edges shed through four cycles of the 2-D hover: no force spikes over cycles 2-4, and at
+    every reversal the plate runs back into the vorticity it shed before (wake capture), so the test
+    exercises the near-edge treatment (nascent vortices inside the edge cone, wall-limited cores,
+    capture) rather than a wake left behind."""
+    r = checks.section_hover_stress(timing, steps_per_cycle)
+    assert np.all(np.isfinite(r.data["cl"]))
+    assert r.passed, r
 
 
 def test_section_motion_from_wing_kinematics():
@@ -166,6 +144,8 @@ def test_section_motion_from_wing_kinematics():
     (dict(chord=1.0, dt=-0.1), "dt"),
     (dict(chord=1.0, dt=0.01, lev="sometimes"), "lev"),
     (dict(chord=1.0, dt=0.01, core=0.0), "core"),
+    (dict(chord=1.0, dt=0.01, nascent_angle_deg=0.0), "nascent_angle_deg"),
+    (dict(chord=1.0, dt=0.01, wall_core=float("nan")), "wall_core"),
 ])
 def test_bad_section_arguments(kwargs, name):
     with pytest.raises(ValueError, match=name):

@@ -7,6 +7,7 @@ import pytest
 
 from fmav_mujoco.aero.vortex_strips import VortexAero
 from fmav_mujoco.sim import SimulationDiverged, Simulator
+from fmav_mujoco.validation import checks
 from fmav_mujoco.validation import references as ref
 from fmav_mujoco.validation import robofly as rb
 
@@ -14,24 +15,35 @@ from fmav_mujoco.validation import robofly as rb
 @pytest.fixture(scope="module")
 def robofly_runs():
     """Vortex-tier Robofly runs of the three rotation timings (two wingbeats each; the mean is the
-    second's)."""
-    return {name: rb.fly_robofly(kin, aero="vortex", n_wingbeats=2) for name, kin in rb.rotation_cases().items()}
+    second's): the validation checks' own (cached) runs."""
+    return checks.robofly_rotation_runs("vortex")
 
 
 def test_robofly_translating_lift_matches_the_dickinson_fit():
-    cl, run = rb.translating_lift("vortex", alpha_deg=45.0)
-    target = ref.dickinson_cl_deg(45.0)
-    assert abs(target - 1.80) < 0.01
-    assert abs(cl / target - 1.0) < ref.ROBOFLY_TRANSLATION_TOLERANCE
-    assert run.chords.max() > ref.ROBOFLY_TRANSLATION_CHORDS[1]
+    r = checks.robofly_translating_lift()  # within 20 % of C_L(45 deg) over 2-3 chords
+    assert r.passed, r
+    assert abs(r.data["target"] - 1.80) < 0.01
+    assert r.data["run"].chords.max() > ref.ROBOFLY_TRANSLATION_CHORDS[1]
 
 
 def test_robofly_rotation_timing_ordering_vortex_tier(robofly_runs):
-    adv, sym, dly = (robofly_runs[k].mean_cl for k in ("advanced", "symmetric", "delayed"))
-    margin = 1.0 + ref.ROBOFLY_ROTATION_MARGIN
-    assert adv >= margin * dly
-    assert sym >= margin * dly
-    assert adv > sym  # the Robofly's ordering (advanced highest)
+    for r in (checks.robofly_rotation_margin("vortex", "advanced"),  # >= 20 % above delayed
+              checks.robofly_rotation_margin("vortex", "symmetric"),
+              checks.robofly_advanced_highest("vortex")):  # the Robofly's ordering: advanced highest
+        assert r.passed, r
+
+
+@pytest.mark.xfail(strict=True, reason="issue 4 open: the quasi-steady tier gives mean C_L advanced 1.78 / "
+                                       "symmetric 1.84 / delayed 1.59 (12 % and 16 % above delayed, and symmetric "
+                                       "above advanced); the QS model has no wake capture, and why advanced falls "
+                                       "below symmetric is not explained yet")
+@pytest.mark.parametrize("case", ["advanced", "symmetric", "ordering"])
+def test_robofly_rotation_timing_ordering_quasi_steady_tier(case):
+    if case == "ordering":
+        r = checks.robofly_advanced_highest("quasi_steady")
+    else:
+        r = checks.robofly_rotation_margin("quasi_steady", case)
+    assert r.passed, r
 
 
 def test_vortex_and_quasi_steady_tiers_agree_on_the_robofly_drag_sign(robofly_runs):
@@ -98,21 +110,9 @@ def test_two_vortices_per_strip_per_step_before_merging():
     assert np.all(sim.aero.n_vortices == 12)
 
 
-def test_both_tiers_lift_the_fmav_with_the_same_sign_and_order(fmav_vortex):
-    sim = fmav_vortex
-    spw = sim.steps_per_wingbeat
-    fz = np.zeros(spw)
-    for k in range(spw):
-        sim.step()
-        fz[k] = sim.loads.wing_array[:, 2].sum()
-    qs = Simulator("fmav", clamp_body=True)
-    qs.step(spw)
-    gz = np.zeros(spw)
-    for k in range(spw):
-        qs.step()
-        gz[k] = qs.loads.wing_array[:, 2].sum()
-    ratio = fz.mean() / gz.mean()
-    assert 0.5 < ratio < 2.0
+def test_both_tiers_lift_the_fmav_with_the_same_sign_and_order():
+    r = checks.vortex_qs_hover_lift_ratio()  # mean lift ratio vortex / quasi-steady in (0.5, 2)
+    assert r.passed, r
 
 
 def test_vortex_tier_options_are_checked():
@@ -135,10 +135,8 @@ def test_section_steps_per_wingbeat_at_least_100():
 
 def _robofly_mean_cl(n_strips, every):
     """Robofly, symmetric rotation, mean C_L over wingbeats 3-5 (two wingbeats for the wake to become
-    periodic), and the section steps per wingbeat."""
-    run = rb.fly_robofly(rb.rotation_cases()["symmetric"], aero=VortexAero(update_every=every), n_wingbeats=5,
-                         n_strips=n_strips, skip_wingbeats=2)
-    return run.mean_cl, run.steps_per_wingbeat / every
+    periodic), and the section steps per wingbeat (the validation checks' cached run)."""
+    return checks.robofly_mean_cl(n_strips, every)
 
 
 @pytest.fixture(scope="module")
@@ -150,17 +148,17 @@ def robofly_base_cl():
 
 def test_strip_convergence_of_the_mean_lift(robofly_base_cl):
     """16 -> 32 strips changes the mean lift by < 2 %."""
-    fine, _ = _robofly_mean_cl(32, 10)
-    assert abs(fine / robofly_base_cl - 1.0) < 0.02
+    r = checks.vortex_strip_convergence()
+    assert r.passed, r
 
 
 @pytest.mark.xfail(strict=True, reason="issue 4 open: 100 -> 200 section steps per wingbeat moves the mean lift "
-                                       "by ~2.3 % (first-order Euler shedding), the bar is 2 %")
+                                       "by 2.4 % (200 -> 330: +7 %), the bar is 2 %")
 def test_time_step_convergence_of_the_mean_lift(robofly_base_cl):
     """100 -> 200 section steps per wingbeat changes the mean lift by < 2 %."""
-    fine, spw = _robofly_mean_cl(16, 5)
-    assert spw == pytest.approx(198.4, abs=0.1)
-    assert abs(fine / robofly_base_cl - 1.0) < 0.02
+    r = checks.vortex_time_step_convergence()
+    assert r.data["steps"][1] == pytest.approx(198.4, abs=0.1)
+    assert r.passed, r
 
 
 def test_free_flight_hover_with_the_vortex_tier_ci():
@@ -179,13 +177,15 @@ def test_free_flight_hover_with_the_vortex_tier_ci():
 
 
 def test_a_runaway_section_restarts_and_is_reported():
-    """Delayed rotation far past reversal (advance -0.12) drives the point-vortex runaway of a free
-    vortex on an edge; the safeguard restarts those sections, the flight goes on and says so."""
+    """Delayed rotation far past reversal (advance -0.12) sheds strongly at the edges. Before the
+    nascent-vortex cone and the wall-limited cores it drove a free vortex onto an edge (16 restarts in
+    three wingbeats at the default limit); now a tight limit (1 u_ref c per step) is needed to make the
+    safeguard act: it restarts those sections, the flight goes on and says so."""
     from fmav_mujoco.kinematics import Harmonic
 
     kin = Harmonic(frequency=0.168, stroke_amplitude_deg=160, pitch_amplitude_deg=50, pitch_sharpness=3,
                    pitch_advance=-0.12)
-    aero = VortexAero()
+    aero = VortexAero(shed_limit=1.0)
     sim = Simulator("robofly", aero=aero, kinematics=kin)
     sim.step(int(1.3 * sim.steps_per_wingbeat))
     assert aero.restarts.sum() > 0

@@ -12,7 +12,10 @@ pitching moment come from Kelvin's method of impulses, split into circulatory (v
 non-circulatory (added mass) parts.
 
 Beyond the seed: leading-edge shedding gated by the leading-edge suction parameter (Ramesh et al.
-2014); sub-steps when the edges move fast (stroke reversal); Spalart amalgamation of the old wake.
+2014); sub-steps when the edges move fast (stroke reversal); Spalart amalgamation of the old wake;
+a near-edge and near-wall treatment (nascent vortices kept inside a cone about the edge normal,
+cores that never overlap the plate, capture of wake vortices that reach an edge) that keeps the
+wing-wake interaction of hovering free of force spikes.
 
 LESP normalisation: ``LESP = -W'(-a) / (4 i U_ref)`` with a **constant** reference speed ``u_ref``
 per section (the free-stream speed of a translating plate, or a section's peak speed in flapping): the
@@ -145,6 +148,17 @@ class VortexSection:
             vortex but the newest loses strength as exp(-t / decay_time), modelling vorticity carried
             out of the strip's plane by the 3-D wake; the impulse it takes along is not a force.
         drop: vortices weaker than drop * u_ref * chord are removed (with decay on).
+        nascent_angle_deg: near-edge treatment (beyond the seed): a nascent vortex is placed on the
+            trace of its sheet, but no further than this angle from the outward normal at its edge in
+            the circle plane (twice it in the physical plane). A vortex on the circle next to an edge
+            has a Kutta influence that falls as cos(angle): a sheet wrapped back along the plate
+            surface otherwise demands single-step nascent strengths of order u_ref c (the force
+            spikes of the 2-D hover). 180 turns the cone off (the seed's placement).
+        wall_core: near-wall core: a vortex's core radius in the circle plane is at most wall_core
+            times its distance from the circle (0: off), so the core never overlaps the plate and
+            the image keeps the plate a streamline next to it; without it, sheet vortices pressed
+            into the plate at small steps are pushed back out by the guard step after step (the
+            LEV then never detaches).
         label: name used in error messages (e.g. the strip).
     """
 
@@ -153,7 +167,7 @@ class VortexSection:
                  scheme: str = "euler", substep_tol: float = 0.05, max_substeps: int = 16,
                  merge: Amalgamation | None = None, vmax_factor: float = 200.0, capacity: int = 1024,
                  te_shedding: bool = True, capture: bool = True, decay_time: float = 0.0, drop: float = 1e-3,
-                 label: str = "section") -> None:
+                 nascent_angle_deg: float = 45.0, wall_core: float = 1.0, label: str = "section") -> None:
         for name, value in (("chord", chord), ("dt", dt), ("rho", rho), ("u_ref", u_ref),
                             ("substep_tol", substep_tol), ("vmax_factor", vmax_factor)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -163,6 +177,10 @@ class VortexSection:
         for name, value in (("eps_z", eps_z), ("guard", guard), ("lesp_crit", lesp_crit)):
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} = {value!r} must be a non-negative finite number")
+        if not (math.isfinite(nascent_angle_deg) and 0.0 < nascent_angle_deg <= 180.0):
+            raise ValueError(f"nascent_angle_deg = {nascent_angle_deg!r} must lie in (0, 180] degrees")
+        if not (math.isfinite(wall_core) and wall_core >= 0.0):
+            raise ValueError(f"wall_core = {wall_core!r} must be a non-negative number (0: off)")
         if lev not in _LEV:
             raise ValueError(f"lev = {lev!r}; allowed: {sorted(_LEV)}")
         if scheme not in _SCHEMES:
@@ -185,6 +203,8 @@ class VortexSection:
         if not (math.isfinite(decay_time) and decay_time >= 0 and math.isfinite(drop) and drop >= 0):
             raise ValueError(f"decay_time = {decay_time!r} s and drop = {drop!r} must be non-negative numbers")
         p[vk.P_DECAY], p[vk.P_DROP] = decay_time, drop
+        p[vk.P_NASCENT_ANGLE] = math.radians(nascent_angle_deg)
+        p[vk.P_WALL_CORE] = wall_core
         self.params = p
         self._alloc(int(capacity))
         self.state = None

@@ -24,8 +24,8 @@ from numba import njit, prange
 P_CHORD, P_RHO, P_CORE, P_EPS_Z, P_GUARD, P_LESP_CRIT, P_U_REF, P_LEV_MODE, P_SCHEME = 0, 1, 2, 3, 4, 5, 6, 7, 8
 P_SUB_TOL, P_SUB_MAX, P_MERGE_V0, P_MERGE_D0, P_MERGE_LIMIT, P_MERGE_HARD, P_MERGE_WINDOW, P_VMAX = (
     9, 10, 11, 12, 13, 14, 15, 16)
-P_TE_SHED, P_CAPTURE, P_MERGE_NEAR, P_DECAY, P_DROP = 17, 18, 19, 20, 21
-N_PARAMS = 22
+P_TE_SHED, P_CAPTURE, P_MERGE_NEAR, P_DECAY, P_DROP, P_NASCENT_ANGLE, P_WALL_CORE = 17, 18, 19, 20, 21, 22, 23
+N_PARAMS = 24
 LEV_ALWAYS, LEV_LESP, LEV_NEVER = 0, 1, 2
 SCHEME_EULER, SCHEME_RK2 = 0, 1
 
@@ -169,9 +169,12 @@ def _variant(fn, name: str, **bindings):
 
 
 #: the pair kernel on all cores (large sections) and on one (small sections, or inside a loop that
-#: is already parallel over strips)
-pair_sums = njit(cache=True, fastmath=False, parallel=True)(_variant(_pair_sums, "pair_sums"))
-pair_sums_serial = njit(cache=True, fastmath=False)(_variant(_pair_sums, "pair_sums_serial"))
+#: is already parallel over strips). error_model="numpy": with numba's default ("python") every
+#: division carries a zero test that raises ZeroDivisionError, a branch that keeps LLVM from
+#: vectorising the inner loop (the serial kernel ran 4x slower, scalar; parallel regions use the
+#: numpy model already). d2 > 0, so no division here is by zero.
+pair_sums = njit(cache=True, fastmath=False, parallel=True, error_model="numpy")(_variant(_pair_sums, "pair_sums"))
+pair_sums_serial = njit(cache=True, fastmath=False, error_model="numpy")(_variant(_pair_sums, "pair_sums_serial"))
 
 
 @njit(cache=True, fastmath=False)
@@ -186,11 +189,12 @@ def pair_sums_auto(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y):
 pair_kernel = velocities = None  # bound per compiled variant by _variant (see below)
 
 
-def _induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, vel, zeta, img, rbuf):
+def _induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, wall_core, vel, zeta, img, rbuf):
     """Inertial velocity (complex) of every free vortex: plate motion, all other vortices, all images.
 
     Desingularised in the circle plane (vortices and images alike, core delta mapped by 1/|z'| at the
-    target), with the Routh correction for the map and a regularised 1/z'. zeta, img: complex scratch
+    target, and at most wall_core times the target's distance from the circle when wall_core > 0),
+    with the Routh correction for the map and a regularised 1/z'. zeta, img: complex scratch
     (>= n); rbuf: float scratch (8, >= 2n). Compiled as ``induced_velocities`` (pair kernel on all
     cores for large sections) and ``induced_velocities_serial`` (for callers parallel over strips).
     """
@@ -205,6 +209,8 @@ def _induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, vel, zeta, 
         inv = zk.conjugate() / r2
         zp = 1.0 - a2 * inv * inv
         dz = delta / max(abs(zp), 1e-12)
+        if wall_core > 0.0:
+            dz = min(dz, wall_core * (math.sqrt(r2) - a))
         tx[k] = zk.real
         ty[k] = zk.imag
         d2[k] = dz * dz
@@ -432,6 +438,24 @@ def _capture(z, gam, n, st, zc, rot, a, rho, z_edge, p_new, skip, taken):
 
 
 @njit(cache=True, fastmath=False)
+def _nascent_in_cone(zeta, edge_x, a, max_angle):
+    """Circle-plane nascent position turned into the cone of half-angle ``max_angle`` (rad) about the
+    outward normal at the edge (edge_x = +a trailing, -a leading), at the same distance from the edge,
+    and kept off the circle. The Kutta influence of a vortex near an edge falls as cos(angle): a
+    nascent vortex wrapped along the plate surface needs a huge strength to satisfy its edge."""
+    sgn = 1.0 if edge_x > 0.0 else -1.0
+    w = (zeta - edge_x) * sgn
+    ang = math.atan2(w.imag, w.real)
+    if abs(ang) > max_angle:
+        ang = max_angle if ang > 0.0 else -max_angle
+        w = abs(w) * complex(math.cos(ang), math.sin(ang))
+        zeta = edge_x + sgn * w
+    if abs(zeta) < 1.01 * a:
+        zeta *= 1.01 * a / abs(zeta)
+    return zeta
+
+
+@njit(cache=True, fastmath=False)
 def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
     """Place and solve the nascent vortices at the current plate state; returns the new count (or -1).
 
@@ -476,10 +500,8 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
             p_te = z_te - 0.5 * dt * v_te
         else:
             p_te = z_te + rot * (0.01 * c)
-    zeta_te = to_circle((p_te - zc) * conj_rot, a)
-    if abs(zeta_te) < 1.01 * a:
-        zeta_te *= 1.01 * a / abs(zeta_te)
-        p_te = zc + rot * from_circle(zeta_te, a)
+    zeta_te = _nascent_in_cone(to_circle((p_te - zc) * conj_rot, a), a, a, prm[P_NASCENT_ANGLE])
+    p_te = zc + rot * from_circle(zeta_te, a)
     captured = 0
     if capture:
         captured += _capture(z, gam, n, st, zc, rot, a, rho, z_te, p_te, last_te, taken)
@@ -497,10 +519,8 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
             s = 1.0 if lesp >= 0.0 else -1.0
             eps = max(0.5 * dt * abs(v_le), 0.01 * c)
             p_le = z_le + rot * eps * (1.0 + 1j * s) / math.sqrt(2.0)
-        zeta_le = to_circle((p_le - zc) * conj_rot, a)
-        if abs(zeta_le) < 1.01 * a:
-            zeta_le *= 1.01 * a / abs(zeta_le)
-            p_le = zc + rot * from_circle(zeta_le, a)
+        zeta_le = _nascent_in_cone(to_circle((p_le - zc) * conj_rot, a), -a, a, prm[P_NASCENT_ANGLE])
+        p_le = zc + rot * from_circle(zeta_le, a)
         if capture:
             before = captured
             captured += _capture(z, gam, n, st, zc, rot, a, rho, z_le, p_le, last_le, taken)
@@ -724,12 +744,13 @@ def _section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_
         for k in range(n):
             z_old[k] = z[k]
         vb = zcd * rot.conjugate()
-        velocities(z, gam, n, zc, rot, a, vb.imag, thd, delta, eps_z, vel, zeta_s, img_s, rbuf)
+        velocities(z, gam, n, zc, rot, a, vb.imag, thd, delta, eps_z, prm[P_WALL_CORE], vel, zeta_s, img_s, rbuf)
         if int(prm[P_SCHEME]) == SCHEME_RK2:
             for k in range(n):
                 z[k] = z_old[k] + h * vel[k]
             vb1 = zcd1 * rot1.conjugate()
-            velocities(z, gam, n, zc1, rot1, a, vb1.imag, thd1, delta, eps_z, vel2, zeta_s, img_s, rbuf)
+            velocities(z, gam, n, zc1, rot1, a, vb1.imag, thd1, delta, eps_z, prm[P_WALL_CORE], vel2, zeta_s, img_s,
+                       rbuf)
             for k in range(n):
                 vel[k] = 0.5 * (vel[k] + vel2[k])
         for k in range(n):

@@ -54,6 +54,7 @@ class HoverController:
         trim: a :class:`TrimResult` with ``derivatives`` (see ``control_derivatives``).
         setpoint_world: (3,) position to hold, m; default: the position at attach time.
         yaw_setpoint: heading, rad; default: the heading at attach time.
+        (``velocity_setpoint``, m/s world, may be set at any time: a moving set point's velocity.)
         gains: :class:`HoverGains`.
 
     The controller registers itself in ``sim.on_half_wingbeat``; ``history`` collects one row per
@@ -88,6 +89,9 @@ class HoverController:
         body = sim.body
         self.setpoint = np.array(body.position_world if setpoint_world is None else setpoint_world, dtype=float)
         self.yaw_setpoint = float(quat_to_euler(body.quat_wxyz)[2] if yaw_setpoint is None else yaw_setpoint)
+        #: velocity set point, m/s, world frame: fed forward in the position loops (the damping acts on
+        #: the velocity error), for a moving set point; zero holds the point
+        self.velocity_setpoint = np.zeros(3)
         self._int_pos = np.zeros(3)
         self.channels = np.zeros(4)
         self.history: list[np.ndarray] = []
@@ -102,16 +106,17 @@ class HoverController:
         whole = round(2.0 * sim.phase) % 2 == 0
         err = self.setpoint - st.position_world
         vel = st.velocity_world
+        vel_err = vel - self.velocity_setpoint
         self._int_pos += err * period
         euler = quat_to_euler(st.quat_wxyz)
         yaw = euler[2]
         # vertical
         wz, zz = gains.altitude_omega, gains.altitude_zeta
-        az = wz * wz * err[2] - 2 * zz * wz * vel[2] + gains.altitude_integral * wz * wz * self._int_pos[2]
+        az = wz * wz * err[2] - 2 * zz * wz * vel_err[2] + gains.altitude_integral * wz * wz * self._int_pos[2]
         thrust = self.mass * az / self._diag[0]
         # horizontal, in the heading frame
         wp, zp = gains.position_omega, gains.position_zeta
-        a_world = wp * wp * err[:2] - 2 * zp * wp * vel[:2] + gains.position_integral * wp * wp * self._int_pos[:2]
+        a_world = wp * wp * err[:2] - 2 * zp * wp * vel_err[:2] + gains.position_integral * wp * wp * self._int_pos[:2]
         c, s = math.cos(yaw), math.sin(yaw)
         ax_h = c * a_world[0] + s * a_world[1]
         ay_h = -s * a_world[0] + c * a_world[1]

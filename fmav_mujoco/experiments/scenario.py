@@ -22,11 +22,38 @@ File format (degrees only here, and only in keys ending ``_deg``; everything els
     [ci]                              # overrides for the short test form (``fmav run --ci``)
     duration = 0.4
 
+    [arena]                           # optional obstacles (positions relative to the start set point)
+    kind = "corridor"                 # "open" (default: the floor only) or "corridor" (walls along +x)
+    length = 1.6                      # m, corridor length along world +x (the task suite's corridor)
+    half_width = 0.2                  # m, wall centre lines at y = centre_y +- half_width
+    entrance = -0.1                   # m, x of the corridor's start relative to the start set point
+    centre_y = 0.0                    # m
+    height = 0.6                      # m, wall height from the floor
+    wall_thickness = 0.01             # m
+
+    [[obstacles]]                     # optional, any number, in any arena
+    type = "box"                      # "box", "cylinder" or "sphere"
+    position = [0.5, 0.1, 0.0]        # m, centre, relative to the start set point
+    size = [0.02, 0.02, 0.3]          # m, MuJoCo half-sizes (box 3, cylinder radius and half-height, sphere 1)
+
+    [output]
+    rerun = false                     # also write flight.rrd (the rerun recording; ``fmav run --record``)
+    parquet = true                    # states/loads also as .parquet when pyarrow is importable
+
     [[events]]                        # in non-decreasing time order
     time = 0.5                        # s
     type = "setpoint"                 # position (m, relative to the start set point), yaw_deg
     position = [0.0, 0.0, 0.02]
     yaw_deg = 0.0
+    ramp = 0.0                        # s: 0 steps the set point; > 0 moves it linearly (position and
+                                      # yaw) over ramp s, with the ramp's velocity fed forward. A
+                                      # position set point also ends a velocity command (the hold)
+
+    [[events]]
+    time = 0.5
+    type = "velocity"                 # velocity set point, m/s, world frame: the position set point
+    velocity = [0.3, 0.0, 0.0]        # moves with it (and the controller feeds it forward); the
+    ramp = 0.5                        # velocity changes linearly from its current value over ramp s
 
     [[events]]
     time = 0.1
@@ -56,8 +83,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["ScenarioError", "Scenario", "Event", "load_scenario", "parse_scenario", "KINEMATIC_PARAMETERS",
-           "shipped_scenarios"]
+__all__ = ["ScenarioError", "Scenario", "Event", "Arena", "Obstacle", "load_scenario", "parse_scenario",
+           "KINEMATIC_PARAMETERS", "shipped_scenarios"]
 
 #: parameter -> (unit in the file, allowed in an event): angles are given as change_deg
 KINEMATIC_PARAMETERS: dict[str, str] = {
@@ -85,7 +112,8 @@ class ScenarioError(ValueError):
 
 @dataclass
 class Event:
-    """One timeline event (SI). kind: "setpoint", "gust" or "kinematics"; line: its line in the file."""
+    """One timeline event (SI). kind: "setpoint", "velocity", "gust" or "kinematics"; line: its line in
+    the file."""
 
     time: float
     kind: str
@@ -94,6 +122,8 @@ class Event:
     key: str = ""                                       # e.g. "events[2]", for error messages
     position: tuple[float, float, float] | None = None  # setpoint, m relative to the start set point
     yaw: float | None = None                            # setpoint, rad
+    ramp: float = 0.0                                   # setpoint / velocity: s to reach the new value
+    velocity: tuple[float, float, float] | None = None  # velocity, m/s, world frame
     force: tuple[float, float, float] = (0.0, 0.0, 0.0)   # gust, N, world
     torque: tuple[float, float, float] = (0.0, 0.0, 0.0)  # gust, N m, world
     duration: float = 0.0                               # gust, s
@@ -121,6 +151,10 @@ class Scenario:
     events: list[Event] = field(default_factory=list)
     description: str = ""
     ci: dict = field(default_factory=dict)
+    arena: "Arena" = field(default_factory=lambda: Arena())
+    obstacles: list["Obstacle"] = field(default_factory=list)
+    rerun: bool = False
+    parquet: bool = True
 
     def ci_form(self) -> "Scenario":
         """The short test form: the ``[ci]`` overrides applied, events after the end dropped."""
@@ -129,6 +163,34 @@ class Scenario:
         s = replace(self, **self.ci, ci={})
         s.events = [e for e in self.events if e.time < s.duration]
         return s
+
+
+@dataclass(frozen=True)
+class Arena:
+    """Obstacles around the flight (m). kind "open": the floor only; "corridor": two walls along world
+    +x from ``entrance`` (x relative to the start set point) for ``length``, wall centre lines at
+    y = centre_y +- half_width (relative to the start set point), from the floor up to ``height``."""
+
+    kind: str = "open"
+    length: float = 1.6
+    half_width: float = 0.2
+    entrance: float = -0.1
+    centre_y: float = 0.0
+    height: float = 0.6
+    wall_thickness: float = 0.01
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A fixed obstacle: shape "box" | "cylinder" | "sphere", centre (m, relative to the start set
+    point) and MuJoCo half-sizes (m)."""
+
+    shape: str
+    position: tuple[float, float, float]
+    size: tuple[float, ...]
+
+
+OBSTACLE_SIZES = {"box": 3, "cylinder": 2, "sphere": 1}
 
 
 # ------------------------------------------------------------------------------------ line finding
@@ -258,6 +320,14 @@ class _Checker:
             raise self.fail(path + (key,), f"= {v!r}; allowed: {', '.join(choices)}")
         return v
 
+    def boolean(self, table: dict, path: tuple, key: str, default: bool) -> bool:
+        if key not in table:
+            return default
+        v = table[key]
+        if not isinstance(v, bool):
+            raise self.fail(path + (key,), f"must be true or false, got {type(v).__name__} {v!r}")
+        return v
+
     def table(self, data: dict, path: tuple, key: str) -> dict:
         v = data.get(key, {})
         if not isinstance(v, dict):
@@ -266,10 +336,13 @@ class _Checker:
 
 
 TOP_KEYS = ("name", "description", "vehicle", "aero", "duration", "sample_every", "initial", "controller", "ci",
-            "events")
+            "arena", "obstacles", "output", "events")
+ARENA_KEYS = ("kind", "length", "half_width", "entrance", "centre_y", "height", "wall_thickness")
+ARENA_KINDS = ("open", "corridor")
 CI_KEYS = ("duration", "sample_every", "aero")
 EVENT_KEYS = {
-    "setpoint": ("time", "type", "position", "yaw_deg"),
+    "setpoint": ("time", "type", "position", "yaw_deg", "ramp"),
+    "velocity": ("time", "type", "velocity", "ramp"),
     "gust": ("time", "type", "force", "torque", "duration"),
     "kinematics": ("time", "type", "wing", "parameter", "change_deg", "change", "wingbeats"),
 }
@@ -285,7 +358,15 @@ def _parse_event(c: _Checker, ev: dict, path: tuple) -> Event:
             raise c.fail(path, "a setpoint event needs position and/or yaw_deg")
         e.position = c.vector(ev, path, "position", None)
         if "yaw_deg" in ev:
-            e.yaw = math.radians(c.number(ev, path, "yaw_deg"))
+            e.yaw = math.radians(c.number(ev, path, "yaw_deg", lo=-360.0, hi=360.0))
+        e.ramp = c.number(ev, path, "ramp", 0.0, lo=0.0)
+    elif kind == "velocity":
+        if "velocity" not in ev:
+            raise c.fail(path + ("velocity",), "missing (required)")
+        e.velocity = c.vector(ev, path, "velocity", None)
+        if math.hypot(*e.velocity) > 5.0:
+            raise c.fail(path + ("velocity",), f"= {list(e.velocity)} m/s: faster than 5 m/s")
+        e.ramp = c.number(ev, path, "ramp", 0.0, lo=0.0)
     elif kind == "gust":
         e.force = c.vector(ev, path, "force", (0.0, 0.0, 0.0))
         e.torque = c.vector(ev, path, "torque", (0.0, 0.0, 0.0))
@@ -302,6 +383,43 @@ def _parse_event(c: _Checker, ev: dict, path: tuple) -> Event:
         e.change = math.radians(v) if unit == "deg" else v
         e.wingbeats = c.number(ev, path, "wingbeats", 0, lo=0, integer=True)
     return e
+
+
+def _parse_arena(c: _Checker, data: dict, s: Scenario) -> None:
+    a = c.table(data, (), "arena")
+    p = ("arena",)
+    c.known(a, p, ARENA_KEYS)
+    kind = c.string(a, p, "kind", "open", choices=ARENA_KINDS)
+    if kind == "open":
+        for k in a:
+            if k != "kind":
+                raise c.fail(p + (k,), "only a corridor arena has dimensions (arena.kind = \"open\")")
+        s.arena = Arena()
+    else:
+        d = Arena()
+        s.arena = Arena(kind=kind, length=c.number(a, p, "length", d.length, positive=True),
+                        half_width=c.number(a, p, "half_width", d.half_width, positive=True),
+                        entrance=c.number(a, p, "entrance", d.entrance),
+                        centre_y=c.number(a, p, "centre_y", d.centre_y),
+                        height=c.number(a, p, "height", d.height, positive=True),
+                        wall_thickness=c.number(a, p, "wall_thickness", d.wall_thickness, positive=True))
+        if s.arena.wall_thickness >= s.arena.half_width:
+            raise c.fail(p + ("wall_thickness",), f"= {s.arena.wall_thickness} m is not below half_width")
+    obs = data.get("obstacles", [])
+    if not isinstance(obs, list) or not all(isinstance(o, dict) for o in obs):
+        raise c.fail(("obstacles",), "must be an array of tables ([[obstacles]] blocks)")
+    for i, o in enumerate(obs):
+        p = ("obstacles", i)
+        c.known(o, p, ("type", "position", "size"))
+        shape = c.string(o, p, "type", choices=tuple(OBSTACLE_SIZES))
+        if "position" not in o:
+            raise c.fail(p + ("position",), "missing (required)")
+        if "size" not in o:
+            raise c.fail(p + ("size",), "missing (required)")
+        size = c.vector(o, p, "size", None, n=OBSTACLE_SIZES[shape])
+        if min(size) <= 0:
+            raise c.fail(p + ("size",), f"= {list(size)}: half-sizes must be positive")
+        s.obstacles.append(Obstacle(shape, c.vector(o, p, "position", None), size))
 
 
 def load_toml(text: str, path: str) -> tuple[dict, "_Checker"]:
@@ -353,6 +471,11 @@ def parse_scenario(text: str, path: str = "<string>", base_dir: Path | None = No
         s.ci["sample_every"] = c.number(ci, ("ci",), "sample_every", lo=1, integer=True)
     if "aero" in ci:
         s.ci["aero"] = c.string(ci, ("ci",), "aero", choices=AERO_TIERS)
+    _parse_arena(c, data, s)
+    out = c.table(data, (), "output")
+    c.known(out, ("output",), ("rerun", "parquet"))
+    s.rerun = c.boolean(out, ("output",), "rerun", False)
+    s.parquet = c.boolean(out, ("output",), "parquet", True)
     events = data.get("events", [])
     if not isinstance(events, list) or not all(isinstance(e, dict) for e in events):
         raise c.fail(("events",), "must be an array of tables ([[events]] blocks)")
@@ -365,8 +488,11 @@ def parse_scenario(text: str, path: str = "<string>", base_dir: Path | None = No
         if e.time >= s.duration:
             raise c.fail(("events", i, "time"), f"= {e.time} s is not before the end of the flight "
                                                 f"(duration {s.duration} s)")
-        if e.kind == "setpoint" and s.controller == "none":
-            raise c.fail(("events", i), "a setpoint needs a controller (controller.type = \"none\")")
+        if e.kind in ("setpoint", "velocity") and s.controller == "none":
+            raise c.fail(("events", i), f"a {e.kind} event needs a controller (controller.type = \"none\")")
+        if e.time + e.ramp > s.duration + 1e-9:
+            raise c.fail(("events", i, "ramp"), f"= {e.ramp} s ends after the flight (time {e.time} s + ramp > "
+                                                f"duration {s.duration} s)")
         last = e.time
         s.events.append(e)
     return s
