@@ -10,7 +10,7 @@ from typing import Callable
 import numpy as np
 
 from .control.controllers import HoverController, HoverGains
-from .control.trim import TrimResult, control_derivatives, refine_trim, trim
+from .control.trim import TrimResult, control_derivatives, refine_trim, tier_derivatives, trim
 from .sim import Simulator
 from .vehicles import VehicleSpec, load
 
@@ -98,7 +98,7 @@ def fly_hover(
         start = trim(vehicle, aero="quasi_steady", structure=structure)
         trim_result = refine_trim(start, vehicle, aero="vortex", progress=say)
         say("control and stability derivatives with the vortex tier ...")
-        control_derivatives(trim_result, vehicle, step=math.radians(4.0), settle=2, wingbeats=2)
+        tier_derivatives(trim_result, vehicle)
     elif trim_result is None:
         say(f"trimming {vehicle.name} ({aero}) with the body clamped ...")
         trim_result = trim(vehicle, aero=aero, structure=structure)

@@ -161,19 +161,25 @@ def test_time_step_convergence_of_the_mean_lift(robofly_base_cl):
     assert r.passed, r
 
 
-def test_free_flight_hover_with_the_vortex_tier_ci():
-    """Trimmed with the vortex tier (Newton steps from the QS trim, its own control derivatives), the
-    default FMAV hovers closed loop from a 1 cm / 5 deg disturbance: short CI form (0.4 s = 10
-    wingbeats; `fmav demo --aero vortex --duration 2` flies the 2 s of the acceptance)."""
+def test_free_flight_hover_with_the_vortex_tier_two_seconds():
+    """Issue 4's acceptance flight: trimmed with the vortex tier (Newton steps from the QS trim, its own
+    control and stability derivatives), the default FMAV hovers closed loop for 2 s (50 wingbeats) from
+    a 1 cm / 5 deg disturbance without NaN and without a growing oscillation. (With the speed and
+    rate derivatives taken from 0.05 m/s and 0.5 rad/s steps, within the vortex wake's scatter, a
+    roll oscillation grew from 8 to 20 deg within these 2 s.)"""
     from fmav_mujoco.hover import fly_hover
 
-    res = fly_hover("fmav", duration=0.4, aero="vortex")
+    res = fly_hover("fmav", duration=2.0, aero="vortex", log_every=10)
     assert res.trim.aero == "vortex"
     assert np.linalg.norm([res.trim.lift_to_weight - 1.0, res.trim.pitch_moment_ratio]) < 0.02
     assert np.all(np.isfinite(res.sim.data.qpos))
-    assert res.max_deviation < res.sim.vehicle.planform.length  # within one wing length
+    assert res.max_deviation < 0.5 * res.sim.vehicle.planform.length
     assert abs(res.mean_lift_over_weight - 1.0) < 0.05
-    assert res.max_tilt < np.radians(20.0)
+    log = res.log.arrays()
+    tilt = np.degrees(np.abs(log["euler"][:, :2]).max(axis=1))
+    first, second = tilt[log["time"] < 1.0].max(), tilt[log["time"] >= 1.0].max()
+    assert second <= first and second < 10.0, (first, second)
+    assert not res.sim.warnings()
 
 
 def test_a_runaway_section_restarts_and_is_reported():

@@ -268,8 +268,24 @@ def refine_trim(start: TrimResult, vehicle: VehicleSpec | str = "fmav", aero="vo
     return out
 
 
+#: central-difference steps and averaging for the vortex tier's derivatives: a larger control step
+#: (4 deg), two wingbeats to settle and two to average, and body-motion steps of 0.2 m/s and 2 rad/s,
+#: so the wake's ~1 % wingbeat-to-wingbeat scatter does not swamp the small speed moments (with the
+#: default 0.05 m/s a lateral speed derivative came out several times too large and the closed-loop
+#: roll oscillation grew)
+VORTEX_DERIVATIVE_OPTIONS = dict(step=math.radians(4.0), settle=2, wingbeats=2, speed_step=0.2, rate_step=2.0)
+
+
+def tier_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav") -> np.ndarray:
+    """:func:`control_derivatives` with the options of the trim's aero tier (the defaults for the
+    quasi-steady tier, :data:`VORTEX_DERIVATIVE_OPTIONS` for the vortex tier)."""
+    options = VORTEX_DERIVATIVE_OPTIONS if result.aero == "vortex" else {}
+    return control_derivatives(result, vehicle, **options)
+
+
 def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav", step: float = math.radians(2.0),
-                        aero=None, settle: int = 1, wingbeats: int = 1) -> np.ndarray:
+                        aero=None, settle: int = 1, wingbeats: int = 1, speed_step: float = 0.05,
+                        rate_step: float = 0.5) -> np.ndarray:
     """(4, 4) central-difference d(Fz, Mx, My, Mz)/d(thrust, roll, pitch, yaw) at the trim (clamped).
 
     Channel units are rad (the yaw channel is a downstroke-fraction difference, per unit); stored in
@@ -277,8 +293,12 @@ def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav",
     airspeed) and ``result.rate_derivatives`` (moments per body rate), both from a body moving at a
     prescribed constant velocity. settle: wingbeats run before each average over ``wingbeats``
     (more of both for the vortex tier, whose wake needs a wingbeat or two to become periodic and
-    scatters by about 1 % from one wingbeat to the next).
+    scatters by about 1 % from one wingbeat to the next). speed_step (m/s) and rate_step (rad/s):
+    the prescribed body velocities of the central differences (larger for the vortex tier, whose
+    wingbeat-to-wingbeat scatter otherwise swamps the small speed moments).
     """
+    if not (speed_step > 0 and rate_step > 0):
+        raise ValueError(f"speed_step = {speed_step!r} m/s and rate_step = {rate_step!r} rad/s must be positive")
     vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
     base = result.kinematics
     sim = Simulator(vehicle, aero=aero or result.aero, kinematics=base.replace(), clamp_body=True,
@@ -296,7 +316,7 @@ def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav",
     # moment derivatives with respect to the body's airspeed and rates, from prescribed motion
     speed = np.zeros((3, 3))
     rates = np.zeros((3, 3))
-    dv, dw = 0.05, 0.5
+    dv, dw = float(speed_step), float(rate_step)
     for j in range(6):
         cols = []
         for sgn in (1.0, -1.0):

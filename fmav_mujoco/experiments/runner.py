@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from ..control.controllers import HoverController, HoverGains
-from ..control.trim import TrimResult, control_derivatives, refine_trim, trim
+from ..control.trim import TrimResult, control_derivatives, refine_trim, tier_derivatives, trim
 from ..hover import disturbed_start
 from ..kinematics import (I_PITCH_AMP, I_PITCH_OFF, I_PITCH_PHASE, I_SPLIT, I_STROKE_AMP, I_STROKE_OFF,
                           WingStroke)
@@ -203,10 +203,9 @@ def _trim_for(s: Scenario, progress: Callable[[str], None]) -> TrimResult:
     if s.aero == "vortex":
         start = trim(vehicle, aero="quasi_steady")
         result = refine_trim(start, vehicle, aero="vortex", progress=progress)
-        control_derivatives(result, vehicle, step=math.radians(4.0), settle=2, wingbeats=2)
     else:
         result = trim(vehicle, aero=s.aero)
-        control_derivatives(result, vehicle)
+    tier_derivatives(result, vehicle)
     return result
 
 

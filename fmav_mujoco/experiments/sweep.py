@@ -419,7 +419,7 @@ def run_point(job: dict) -> dict:
 
 def _run_free(job: dict, vehicle, kin) -> dict:
     from ..control.controllers import HoverController
-    from ..control.trim import TrimError, control_derivatives, refine_trim, trim
+    from ..control.trim import TrimError, refine_trim, tier_derivatives, trim
     from ..hover import disturbed_start
     from ..sim import SimulationDiverged, Simulator
 
@@ -428,10 +428,9 @@ def _run_free(job: dict, vehicle, kin) -> dict:
         if job["aero"] == "vortex":
             tr = refine_trim(trim(vehicle, kinematics=kin, structure=structure), vehicle, aero="vortex")
             tr.structure = structure
-            control_derivatives(tr, vehicle, step=math.radians(4.0), settle=2, wingbeats=2)
         else:
             tr = trim(vehicle, kinematics=kin, aero=job["aero"], structure=structure)
-            control_derivatives(tr, vehicle)
+        tier_derivatives(tr, vehicle)
     except TrimError as exc:
         return {"values": job["values"], "status": "no_trim", "reason": str(exc), "diverged": True,
                 "mean_lift": None, "mean_power": None, "lift_per_power": None}

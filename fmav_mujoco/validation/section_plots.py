@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..aero.vortex2d import Amalgamation, VortexSection, hover_2d, impulsive_start, pivoting_motion  # noqa: E402
+from ..aero.vortex2d import Amalgamation, VortexSection, impulsive_start, pivoting_motion  # noqa: E402
 from . import references as ref  # noqa: E402
 
 __all__ = ["write_section_validation"]
@@ -36,14 +36,14 @@ def _wagner(out: Path, say) -> Path:
     h = VortexSection(1.0, dt, lev="none", merge=Amalgamation()).run(impulsive_start(1.0, 5.0), int(40 / dt))
     s = 2 * h.t_force
     phi = h.force.imag / 0.5 / ref.kutta_joukowski_cl(alpha)
-    w = (s >= 1) & (s <= 80)
+    w = (s >= 1) & (s <= 40)  # the acceptance window (issue 3; checks.section_wagner)
     err = np.abs(phi[w] - ref.wagner_jones(s[w])).max()
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(s, phi, label="point-vortex section (attached, 5 deg)")
     ax.plot(s, ref.wagner_jones(s), "k--", label="Wagner (R.T. Jones)")
     ax.axhline(1.0, color="grey", lw=0.8)
     ax.set(xlim=(0, 80), ylim=(0.4, 1.05), xlabel="semichords travelled s", ylabel="C_L / 2 pi sin(alpha)",
-           title=f"Impulsive start: max |error| {err:.3f} for s in [1, 80]; C_L at 40 chords {phi[-1]:.3f} of steady")
+           title=f"Impulsive start: max |error| {err:.3f} for s in [1, 40]; C_L at 40 chords {phi[-1]:.3f} of steady")
     ax.legend()
     say(f"  wagner: max |Phi - Jones| = {err:.4f}; steady fraction at 40 chords {phi[-1]:.4f}")
     return _save(fig, out, "section_wagner.png")
@@ -105,27 +105,23 @@ def _rotation(out: Path, say) -> Path:
 
 
 def _hover(out: Path, say) -> Path:
-    a0, f = 2.8, 1.0 / (math.pi * 2.8)  # U_max = pi f A0 = 1
-    dt = 0.04
-    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for name, phase in (("advanced", math.pi / 4), ("symmetric", 0.0), ("delayed", -math.pi / 4)):
-        try:
-            h = VortexSection(1.0, dt, lev="kutta").run(hover_2d(a0, f, phase), int(round(4 / (f * dt))))
-        except RuntimeError as exc:  # SimulationDiverged
-            say(f"  hover {name}: {exc}")
-            continue
-        cyc = h.t_force * f
-        cl, cd = h.force.imag / 0.5, h.force.real / 0.5
-        m = cyc >= 1
-        ax[0].plot(cyc, cl, label=f"{name}: mean C_L {cl[m].mean():.2f}, max |C_L| {np.abs(cl[m]).max():.1f}")
-        ax[1].plot(cyc, cd, label=name)
-        say(f"  hover {name}: mean C_L {cl[m].mean():.3f}, max |C_L| over cycles 2-4 {np.abs(cl[m]).max():.2f}")
-    ax[0].axhline(6, color="r", ls=":", lw=0.8)
-    ax[0].axhline(-6, color="r", ls=":", lw=0.8)
-    ax[0].set(ylabel="C_L (on U_max)", ylim=(-10, 10),
-              title="Wang, Birch & Dickinson 2004 2-D hover, A0/c = 2.8, both edges shedding")
-    ax[0].legend(fontsize=8)
-    ax[1].set(xlabel="cycles", ylabel="C_D (on U_max)", ylim=(-10, 10))
+    """The hover stress check's own runs (:func:`.checks.section_hover_stress`, 150 steps per cycle)."""
+    from . import checks
+
+    steps = checks.HOVER_STRESS_STEPS[0]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for name in ref.WANG_HOVER_PHASES:
+        r = checks.section_hover_stress(name, steps)
+        cl = r.data["cl"]
+        cyc = 1.0 + (np.arange(cl.size) + 1.0) / steps
+        ax.plot(cyc, cl, label=f"{name}: mean C_L {cl.mean():.2f}, max |C_L| {r.measured:.1f}")
+        say(f"  hover {name}: mean C_L {cl.mean():.3f}, max |C_L| over cycles 2-4 {r.measured:.2f} "
+            f"({'PASS' if r.passed else 'FAIL'})")
+    for sign in (1, -1):
+        ax.axhline(sign * ref.WANG_HOVER_MAX_CL, color="r", ls=":", lw=0.8)
+    ax.set(xlabel="cycles", ylabel="C_L (on U_max)", ylim=(-8, 8),
+           title=f"Wang, Birch & Dickinson 2004 2-D hover, A0/c = {ref.WANG_HOVER_A0_OVER_C}, both edges shedding")
+    ax.legend(fontsize=8)
     return _save(fig, out, "section_hover.png")
 
 
