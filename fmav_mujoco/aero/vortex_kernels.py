@@ -94,14 +94,16 @@ def pair_angular(zeta, zh, a):
 
 
 @njit(cache=True, fastmath=False)
-def impulses(z, gam, n, zc, rot, a, rho, vn, om, c):
-    """(P_circ, P_nc, Pi_circ, Pi_nc): fluid impulse (inertial, complex) and angular impulse (about mid-chord)."""
+def impulses(z, gam, n, zc, rot, a, rho, vn, om, c, zeta_c):
+    """(P_circ, P_nc, Pi_circ, Pi_nc): fluid impulse (inertial, complex) and angular impulse (about mid-chord).
+
+    zeta_c: the vortices' circle-plane points at this plate state (see ``_map_all``)."""
     pc = 0.0 + 0.0j
     pic = 0.0
     conj_rot = rot.conjugate()
     for k in range(n):
         zh = (z[k] - zc) * conj_rot
-        zeta = to_circle(zh, a)
+        zeta = zeta_c[k]
         pc += gam[k] * pair_impulse(zeta, a)
         pic += gam[k] * pair_angular(zeta, zh, a)
     pc = -1j * rho * rot * pc
@@ -189,7 +191,7 @@ def pair_sums_auto(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y):
 pair_kernel = velocities = None  # bound per compiled variant by _variant (see below)
 
 
-def _induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, wall_core, vel, zeta, img, rbuf):
+def _induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, wall_core, vel, zeta, img, rbuf, cached):
     """Inertial velocity (complex) of every free vortex: plate motion, all other vortices, all images.
 
     Desingularised in the circle plane (vortices and images alike, core delta mapped by 1/|z'| at the
@@ -197,13 +199,18 @@ def _induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, wall_core, 
     with the Routh correction for the map and a regularised 1/z'. zeta, img: complex scratch
     (>= n); rbuf: float scratch (8, >= 2n). Compiled as ``induced_velocities`` (pair kernel on all
     cores for large sections) and ``induced_velocities_serial`` (for callers parallel over strips).
+    cached: zeta already holds the circle-plane points of z at this plate state (else they are
+    computed into it).
     """
     conj_rot = rot.conjugate()
     a2 = a * a
     tx, ty, d2, sx, sy, sg, ox, oy = rbuf[0], rbuf[1], rbuf[2], rbuf[3], rbuf[4], rbuf[5], rbuf[6], rbuf[7]
     for k in range(n):
-        zk = to_circle((z[k] - zc) * conj_rot, a)
-        zeta[k] = zk
+        if cached:
+            zk = zeta[k]
+        else:
+            zk = to_circle((z[k] - zc) * conj_rot, a)
+            zeta[k] = zk
         r2 = zk.real * zk.real + zk.imag * zk.imag
         img[k] = zk * (a2 / r2)  # a^2 / conj(zeta)
         inv = zk.conjugate() / r2
@@ -243,19 +250,30 @@ induced_velocities_serial = njit(cache=True, fastmath=False)(
 
 
 @njit(cache=True, fastmath=False)
-def _remove(z, gam, edge, n, i):
+def _remove(z, gam, edge, n, i, zeta_c):
     for k in range(i, n - 1):
         z[k] = z[k + 1]
         gam[k] = gam[k + 1]
         edge[k] = edge[k + 1]
+        zeta_c[k] = zeta_c[k + 1]
     return n - 1
 
 
 @njit(cache=True, fastmath=False)
-def _drop(z, gam, edge, n, i, st):
+def _map_all(z, n, zc, rot, a, zeta_c):
+    """zeta_c[k] = circle-plane point of vortex k at this plate state, for every vortex. The kernels
+    keep this cache in step with every move, removal and addition between two plate states, so the
+    map (one complex square root per vortex) runs once per sub-step instead of once per pass."""
+    conj_rot = rot.conjugate()
+    for k in range(n):
+        zeta_c[k] = to_circle((z[k] - zc) * conj_rot, a)
+
+
+@njit(cache=True, fastmath=False)
+def _drop(z, gam, edge, n, i, st, zeta_c):
     """Remove vortex i, keep the sheets' last-vortex indices pointing at the same vortices, count it
     (merged/captured/dropped); returns the new count."""
-    n = _remove(z, gam, edge, n, i)
+    n = _remove(z, gam, edge, n, i, zeta_c)
     for idx in (S_LAST_TE, S_LAST_LE):
         if st[idx] > i:
             st[idx] -= 1
@@ -264,7 +282,7 @@ def _drop(z, gam, edge, n, i, st):
 
 
 @njit(cache=True, fastmath=False)
-def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm):
+def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
     """Spalart (1988) amalgamation of the oldest vortices; returns the new count.
 
     The oldest vortex at least ``near`` chords from the plate merges into the same-sign vortex
@@ -300,7 +318,7 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm):
             break
         if gam[i] == 0.0:
             # a vortex without circulation (shed while the plate was at rest) carries no impulse
-            n = _drop(z, gam, edge, n, i, st)
+            n = _drop(z, gam, edge, n, i, st, zeta_c)
             merges += 1
             continue
         best = -1
@@ -333,8 +351,8 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm):
         k = best
         zi_h = (z[i] - zc) * conj_rot
         zk_h = (z[k] - zc) * conj_rot
-        zi_c = to_circle(zi_h, a)
-        zk_c = to_circle(zk_h, a)
+        zi_c = zeta_c[i]
+        zk_c = zeta_c[k]
         before = gam[i] * pair_impulse(zi_c, a) + gam[k] * pair_impulse(zk_c, a)
         before_pi = gam[i] * pair_angular(zi_c, zi_h, a) + gam[k] * pair_angular(zk_c, zk_h, a)
         g = gam[i] + gam[k]
@@ -353,13 +371,14 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm):
         st[S_ART_PI] += rho * (after_pi - before_pi)
         z[k] = znew
         gam[k] = g
-        n = _drop(z, gam, edge, n, i, st)
+        zeta_c[k] = zn_c
+        n = _drop(z, gam, edge, n, i, st, zeta_c)
         merges += 1
     return n
 
 
 @njit(cache=True, fastmath=False)
-def _guard(z, gam, n, st, zc, rot, a, rho, guard, skip_te, skip_le):
+def _guard(z, gam, n, st, zc, rot, a, rho, guard, skip_te, skip_le, zeta_c):
     """Push vortices that came within (1 + guard) a of the circle back out; book the impulse change."""
     conj_rot = rot.conjugate()
     rmin = (1.0 + guard) * a
@@ -372,7 +391,7 @@ def _guard(z, gam, n, st, zc, rot, a, rho, guard, skip_te, skip_le):
         if d.real * d.real + d.imag * d.imag > far2:
             continue
         zh = d * conj_rot
-        zeta = to_circle(zh, a)
+        zeta = zeta_c[k]
         r = abs(zeta)
         if r < rmin:
             zeta_new = zeta * (rmin / max(r, 1e-300))
@@ -382,6 +401,7 @@ def _guard(z, gam, n, st, zc, rot, a, rho, guard, skip_te, skip_le):
             st[S_ART_IM] += jump.imag
             st[S_ART_PI] += rho * gam[k] * (pair_angular(zeta_new, zh_new, a) - pair_angular(zeta, zh, a))
             z[k] = zc + rot * zh_new
+            zeta_c[k] = to_circle((z[k] - zc) * conj_rot, a)
             st[S_GUARDED] += 1
 
 
@@ -395,20 +415,19 @@ def _ahead(offset, v_edge, dt, c):
 
 
 @njit(cache=True, fastmath=False)
-def _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om):
+def _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om, zeta_c):
     """(R_TE, R_LE): W'(edge)/i from the plate motion and the existing vortices (aero.md 1.3)."""
     r_te = 2.0 * (vn + om * a)
     r_le = 2.0 * (vn - om * a)
     for k in range(n):
-        zeta = to_circle((z[k] - zc) * conj_rot, a)
-        ate, ale = kutta_coefficients(zeta, a)
+        ate, ale = kutta_coefficients(zeta_c[k], a)
         r_te += ate * gam[k]
         r_le += ale * gam[k]
     return r_te, r_le
 
 
 @njit(cache=True, fastmath=False)
-def _capture(z, gam, n, st, zc, rot, a, rho, z_edge, p_new, skip, taken):
+def _capture(z, gam, n, st, zc, rot, a, rho, z_edge, p_new, skip, taken, zeta_c):
     """Move every free vortex closer to an edge than that edge's nascent vortex onto the nascent
     position (flagged in ``taken``; its circulation joins the nascent vortex after the solve).
 
@@ -425,13 +444,14 @@ def _capture(z, gam, n, st, zc, rot, a, rho, z_edge, p_new, skip, taken):
             continue
         h0 = (z[k] - zc) * conj_rot
         h1 = (p_new - zc) * conj_rot
-        z0 = to_circle(h0, a)
+        z0 = zeta_c[k]
         z1 = to_circle(h1, a)
         jump = -1j * rho * rot * gam[k] * (pair_impulse(z1, a) - pair_impulse(z0, a))
         st[S_ART_RE] += jump.real
         st[S_ART_IM] += jump.imag
         st[S_ART_PI] += rho * gam[k] * (pair_angular(z1, h1, a) - pair_angular(z0, h0, a))
         z[k] = p_new
+        zeta_c[k] = z1
         taken[k] = 1
         count += 1
     return count
@@ -456,7 +476,7 @@ def _nascent_in_cone(zeta, edge_x, a, max_angle):
 
 
 @njit(cache=True, fastmath=False)
-def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
+def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken, zeta_c):
     """Place and solve the nascent vortices at the current plate state; returns the new count (or -1).
 
     With trailing-edge shedding off (pure potential flow, no wake) nothing is shed at all.
@@ -474,7 +494,7 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
     uref = prm[P_U_REF]
     capture = prm[P_CAPTURE] != 0.0
     if prm[P_TE_SHED] == 0.0:
-        r_te, r_le = _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om)
+        r_te, r_le = _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om, zeta_c)
         out_row[O_LESP] = -r_le / (4.0 * uref)
         return n
     # nascent positions: a third of the way from the edge to the previous vortex of that edge
@@ -504,8 +524,8 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
     p_te = zc + rot * from_circle(zeta_te, a)
     captured = 0
     if capture:
-        captured += _capture(z, gam, n, st, zc, rot, a, rho, z_te, p_te, last_te, taken)
-    r_te, r_le = _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om)
+        captured += _capture(z, gam, n, st, zc, rot, a, rho, z_te, p_te, last_te, taken, zeta_c)
+    r_te, r_le = _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om, zeta_c)
     ate_t, ale_t = kutta_coefficients(zeta_te, a)
     g_te = -r_te / ate_t
     lesp = -(r_le + ale_t * g_te) / (4.0 * uref)
@@ -523,9 +543,9 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
         p_le = zc + rot * from_circle(zeta_le, a)
         if capture:
             before = captured
-            captured += _capture(z, gam, n, st, zc, rot, a, rho, z_le, p_le, last_le, taken)
+            captured += _capture(z, gam, n, st, zc, rot, a, rho, z_le, p_le, last_le, taken, zeta_c)
             if captured != before:
-                r_te, r_le = _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om)
+                r_te, r_le = _edge_residuals(z, gam, n, zc, conj_rot, a, vn, om, zeta_c)
         ate_l, ale_l = kutta_coefficients(zeta_le, a)
         target = 0.0
         if mode == LEV_LESP:
@@ -553,19 +573,21 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
                     g_te += gam[k]
                 else:
                     g_le += gam[k]
-                n = _drop(z, gam, edge, n, k, st)
+                n = _drop(z, gam, edge, n, k, st, zeta_c)
                 if last_te > k:
                     last_te -= 1
                 if last_le > k:
                     last_le -= 1
             k -= 1
     z[n] = p_te
+    zeta_c[n] = to_circle((p_te - zc) * conj_rot, a)
     gam[n] = g_te
     edge[n] = 0
     st[S_LAST_TE] = n
     n += 1
     if shed_le:
         z[n] = p_le
+        zeta_c[n] = to_circle((p_le - zc) * conj_rot, a)
         gam[n] = g_le
         edge[n] = 1
         st[S_LAST_LE] = n
@@ -577,7 +599,7 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken):
 
 
 @njit(cache=True, fastmath=False)
-def _decay(z, gam, edge, n, st, zc, rot, a, c, rho, factor, drop, near):
+def _decay(z, gam, edge, n, st, zc, rot, a, c, rho, factor, drop, near, zeta_c):
     """Quasi-3-D wake decay: every free vortex at least ``near`` chords from the plate (and not the
     newest of its sheet) loses strength by ``factor``
     (its vorticity leaves the strip's plane through the 3-D wake); vortices weaker than ``drop`` are
@@ -592,7 +614,7 @@ def _decay(z, gam, edge, n, st, zc, rot, a, c, rho, factor, drop, near):
     while k >= 0:
         if k != last_te and k != last_le and abs(z[k] - zc) / c - 0.5 >= near:
             zh = (z[k] - zc) * conj_rot
-            zeta = to_circle(zh, a)
+            zeta = zeta_c[k]
             g_new = gam[k] * factor
             dg = g_new - gam[k]
             if abs(g_new) < drop:
@@ -600,7 +622,7 @@ def _decay(z, gam, edge, n, st, zc, rot, a, c, rho, factor, drop, near):
             jump += -1j * rho * rot * dg * pair_impulse(zeta, a)
             jump_pi += rho * dg * pair_angular(zeta, zh, a)
             if abs(g_new) < drop:
-                n = _drop(z, gam, edge, n, k, st)
+                n = _drop(z, gam, edge, n, k, st, zeta_c)
                 if last_te > k:
                     last_te -= 1
                 if last_le > k:
@@ -646,26 +668,27 @@ def _plate_at(kin0, kin1, f):
 
 
 @njit(cache=True, fastmath=False)
-def _shed_at(prm, st, z, gam, edge, n, zc, th, zcd, thd, rot, h, out_row, taken):
+def _shed_at(prm, st, z, gam, edge, n, zc, th, zcd, thd, rot, h, out_row, taken, zeta_c):
     """Guard, shed and merge at one plate state; returns (n, P_circ, P_nc, Pi_circ, Pi_nc, artificial
-    impulse, artificial angular impulse), n < 0 on failure."""
+    impulse, artificial angular impulse), n < 0 on failure. zeta_c: the circle-plane cache, valid
+    for this plate state on entry and kept so on exit."""
     c = prm[P_CHORD]
     a = 0.25 * c
     rho = prm[P_RHO]
     st[S_ART_RE] = 0.0
     st[S_ART_IM] = 0.0
     st[S_ART_PI] = 0.0
-    _guard(z, gam, n, st, zc, rot, a, rho, prm[P_GUARD], int(st[S_LAST_TE]), int(st[S_LAST_LE]))
-    n = _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, h, out_row, taken)
+    _guard(z, gam, n, st, zc, rot, a, rho, prm[P_GUARD], int(st[S_LAST_TE]), int(st[S_LAST_LE]), zeta_c)
+    n = _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, h, out_row, taken, zeta_c)
     if n < 0:
         return n, 0j, 0j, 0.0, 0.0, 0j, 0.0
     if n > int(prm[P_MERGE_LIMIT]):
         n_before = n
-        n = _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm)
+        n = _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c)
         if n != n_before:  # a merged vortex may sit at a centroid close to the plate
-            _guard(z, gam, n, st, zc, rot, a, rho, prm[P_GUARD], int(st[S_LAST_TE]), int(st[S_LAST_LE]))
+            _guard(z, gam, n, st, zc, rot, a, rho, prm[P_GUARD], int(st[S_LAST_TE]), int(st[S_LAST_LE]), zeta_c)
     vb = zcd * rot.conjugate()
-    pc, pnc, pic, pinc = impulses(z, gam, n, zc, rot, a, rho, vb.imag, thd, c)
+    pc, pnc, pic, pinc = impulses(z, gam, n, zc, rot, a, rho, vb.imag, thd, c, zeta_c)
     return n, pc, pnc, pic, pinc, complex(st[S_ART_RE], st[S_ART_IM]), st[S_ART_PI]
 
 
@@ -689,8 +712,9 @@ def section_start(prm, st, z, gam, edge, kin0, dt, taken, out_row):
     for k in range(N_OUT):
         out_row[k] = 0.0
     zc, th, zcd, thd, rot = _plate_at(kin0, kin0, 0.0)
+    zeta_c = np.empty(4, dtype=np.complex128)  # no vortices yet: room for the first nascent pair
     n, pc, pnc, pic, pinc, art, art_pi = _shed_at(prm, st, z, gam, edge, 0, zc, th, zcd, thd, rot, dt, out_row,
-                                                  taken)
+                                                  taken, zeta_c)
     if n < 0:
         return
     _store_impulse(st, pc, pnc, pic, pinc, n)
@@ -744,13 +768,15 @@ def _section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_
         for k in range(n):
             z_old[k] = z[k]
         vb = zcd * rot.conjugate()
-        velocities(z, gam, n, zc, rot, a, vb.imag, thd, delta, eps_z, prm[P_WALL_CORE], vel, zeta_s, img_s, rbuf)
+        # after the first sub-step zeta_s holds the circle-plane points at this state (the last one's end)
+        velocities(z, gam, n, zc, rot, a, vb.imag, thd, delta, eps_z, prm[P_WALL_CORE], vel, zeta_s, img_s, rbuf,
+                   sub > 0)
         if int(prm[P_SCHEME]) == SCHEME_RK2:
             for k in range(n):
                 z[k] = z_old[k] + h * vel[k]
             vb1 = zcd1 * rot1.conjugate()
             velocities(z, gam, n, zc1, rot1, a, vb1.imag, thd1, delta, eps_z, prm[P_WALL_CORE], vel2, zeta_s, img_s,
-                       rbuf)
+                       rbuf, False)
             for k in range(n):
                 vel[k] = 0.5 * (vel[k] + vel2[k])
         for k in range(n):
@@ -766,14 +792,15 @@ def _section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_
                 return
         # a vortex that jumped across the plate goes back to its side (artificial impulse change)
         jump, jump_pi = _crossing_reflect(z_old, z, gam, n, zc, rot, zc1, rot1, c, a, rho, st)
+        _map_all(z, n, zc1, rot1, a, zeta_s)
         if prm[P_DECAY] > 0.0:
             n, dj, djp = _decay(z, gam, edge, n, st, zc1, rot1, a, c, rho, math.exp(-h / prm[P_DECAY]),
-                                prm[P_DROP] * prm[P_U_REF] * c, prm[P_MERGE_NEAR])
+                                prm[P_DROP] * prm[P_U_REF] * c, prm[P_MERGE_NEAR], zeta_s)
             jump += dj
             jump_pi += djp
         # shed at the end state; book the impulse there
         n, pc1, pnc1, pic1, pinc1, art1, art_pi1 = _shed_at(prm, st, z, gam, edge, n, zc1, th1, zcd1, thd1, rot1,
-                                                             h, out_row, taken)
+                                                             h, out_row, taken, zeta_s)
         if n < 0:
             st[S_N] = int(st[S_N])
             return
