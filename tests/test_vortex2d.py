@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fmav_mujoco import SimulationDiverged
-from fmav_mujoco.aero.vortex2d import (Amalgamation, PlateState, VortexSection, impulsive_start,
+from fmav_mujoco.aero.vortex2d import (Amalgamation, PlateState, VortexSection, hover_2d, impulsive_start,
                                        section_motion_from_kinematics)
 from fmav_mujoco.validation import checks
 from fmav_mujoco.validation import references as ref
@@ -168,3 +168,29 @@ def test_forced_blow_up_raises_simulation_diverged():
         for i in range(200):
             s = mot((i + 1) * 0.01)
             sec.step(PlateState(s.zc, s.theta + 0.8 * math.sin(7 * i), s.zc_dot * (1 + 50 * (i % 2)), 300.0))
+
+
+def test_circle_plane_cache_matches_a_fresh_map():
+    """The kernels map each vortex to the circle plane once per sub-step and keep that cache in step
+    with every guard push, capture, merge, drop and new vortex: at the end of a step it must equal a
+    fresh map of the vortex positions at the plate's end state, bit for bit (a hover with merging,
+    capture and guard pushes exercises all of them)."""
+    import cmath
+
+    from fmav_mujoco.aero import vortex_kernels as vk
+
+    u_max = math.pi * ref.WANG_HOVER_A0_OVER_C
+    sec = VortexSection(C, 1.0 / 150, lev="kutta", u_ref=u_max, merge=Amalgamation(limit=200, hard=260, near=1.0))
+    mot = hover_2d(ref.WANG_HOVER_A0_OVER_C, 1.0, ref.WANG_HOVER_PHASES["advanced"], C)
+    sec.start(mot(0.0))
+    stale = 0
+    for i in range(450):
+        kin0 = sec._kin.copy()
+        sec.step(mot((i + 1) / 150))
+        zc, th, _, _, rot = vk._plate_at(kin0, sec._kin, 1.0)
+        assert abs(rot - cmath.exp(1j * th)) == 0.0
+        n = sec.n
+        fresh = np.array([vk.to_circle((sec.z[k] - zc) * rot.conjugate(), 0.25 * C) for k in range(n)])
+        stale += int(not np.array_equal(sec.work[3][:n], fresh))
+    assert sec.st[vk.S_MERGED] > 0 and sec.st[vk.S_GUARDED] > 0
+    assert stale == 0
