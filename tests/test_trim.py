@@ -63,11 +63,3 @@ def test_control_derivatives_have_the_expected_signs(fmav_trim):
         assert np.abs(np.delete(scaled[i], i)).max() < 0.1 * abs(scaled[i, i])
     rates = fmav_trim.rate_derivatives
     assert np.all(np.diag(rates) < 0)  # flapping counter-torque damps every rotation
-
-
-def test_measure_wrench_refuses_a_moving_body():
-    from fmav_mujoco.control.trim import measure_wrench
-    from fmav_mujoco.sim import Simulator
-
-    with pytest.raises(ValueError, match="body_twist"):
-        measure_wrench(Simulator("fmav", clamp_body=True, body_twist=[0.5, 0, 0, 0, 0, 0]))

@@ -82,12 +82,11 @@ def measure_wrench(sim: Simulator, wingbeats: int = 1, settle: int = 1) -> tuple
     """Wingbeat-mean aerodynamic force (N) and moment about the mean vehicle CoM (N m), world frame.
 
     Resets ``sim`` (normally clamped), runs ``settle`` wingbeats, then averages over ``wingbeats``.
-    The hinges are taken where they are at the start of the average, so the body must be at rest: a
-    clamped body with a prescribed ``body_twist`` is refused (its moments need the moving reference
-    point of the stability derivatives, see :func:`control_derivatives`).
+    For a body at rest: the lever arms use the hinge positions at the start of the average. With a
+    prescribed ``body_twist`` the force is right but the moment is not (at 0.5 m/s forward its pitch
+    moment is off by the size of the moment itself); the stability derivatives take their moments
+    about the moving CoM instead (:func:`control_derivatives`).
     """
-    if np.any(sim.body_twist != 0.0):
-        raise ValueError(f"measure_wrench needs a body at rest; this one moves at body_twist = {sim.body_twist}")
     sim.reset()
     n = sim.steps_per_wingbeat
     sim.step(settle * n)
