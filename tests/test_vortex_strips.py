@@ -35,8 +35,9 @@ def test_robofly_rotation_timing_ordering_vortex_tier(robofly_runs):
 
 @pytest.mark.xfail(strict=True, reason="issue 4 open: the quasi-steady tier gives mean C_L advanced 1.78 / "
                                        "symmetric 1.84 / delayed 1.59 (12 % and 16 % above delayed, and symmetric "
-                                       "above advanced); the QS model has no wake capture, and why advanced falls "
-                                       "below symmetric is not explained yet")
+                                       "above advanced): the early flip costs advanced rotation 5 % of its translational "
+                                       "lift, its rotational term gives back 1.8 %, and the QS model has no wake "
+                                       "capture, which makes advanced highest on the Robofly")
 @pytest.mark.parametrize("case", ["advanced", "symmetric", "ordering"])
 def test_robofly_rotation_timing_ordering_quasi_steady_tier(case):
     if case == "ordering":
