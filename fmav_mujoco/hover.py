@@ -10,7 +10,7 @@ from typing import Callable
 import numpy as np
 
 from .control.controllers import HoverController, HoverGains
-from .control.trim import TrimResult, control_derivatives, refine_trim, tier_derivatives, trim
+from .control.trim import TrimResult, control_derivatives, trim_for_tier
 from .sim import Simulator
 from .vehicles import VehicleSpec, load
 
@@ -91,18 +91,10 @@ def fly_hover(
         raise ValueError(f"duration = {duration!r} s must be positive")
     vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
     say = progress or (lambda s: None)
-    if trim_result is None and aero == "vortex":
-        # the point-vortex tier is trimmed by Newton steps from the quasi-steady trim, with that
-        # tier's Jacobian (see refine_trim); its own control derivatives follow
-        say(f"trimming {vehicle.name} (quasi_steady, then vortex) with the body clamped ...")
-        start = trim(vehicle, aero="quasi_steady", structure=structure)
-        trim_result = refine_trim(start, vehicle, aero="vortex", progress=say)
-        say("control and stability derivatives with the vortex tier ...")
-        tier_derivatives(trim_result, vehicle)
-    elif trim_result is None:
-        say(f"trimming {vehicle.name} ({aero}) with the body clamped ...")
-        trim_result = trim(vehicle, aero=aero, structure=structure)
-        control_derivatives(trim_result, vehicle)
+    if trim_result is None:
+        tiers = "quasi_steady, then vortex" if aero == "vortex" else aero
+        say(f"trimming {vehicle.name} ({tiers}) with the body clamped, then its control derivatives ...")
+        trim_result = trim_for_tier(vehicle, aero=aero, structure=structure, progress=say)
     elif trim_result.derivatives is None:
         control_derivatives(trim_result, vehicle)
     sim = Simulator(vehicle, aero=aero, kinematics=trim_result.kinematics.replace(), structure=structure)

@@ -428,3 +428,23 @@ def test_cli_run_record_flag(tmp_path, capsys, monkeypatch, fmav_trim):
     assert main(["run", str(path), "--duration", "0.04", "--record", "--out", str(tmp_path / "yaw")]) == 0
     assert (tmp_path / "yaw" / "flight.rrd").stat().st_size > 0
     assert "flight.rrd" in capsys.readouterr().out
+
+
+def test_a_yaw_ramp_turns_the_short_way_round():
+    """A heading set point ramped from 170 to -170 deg turns 20 deg through 180, not 340 through 0."""
+    from types import SimpleNamespace
+
+    from fmav_mujoco.experiments.runner import _Timeline
+    from fmav_mujoco.experiments.scenario import Event
+
+    sim = SimpleNamespace(time=0.0, dt=0.01, on_half_wingbeat=[])
+    ctl = SimpleNamespace(setpoint=np.zeros(3), yaw_setpoint=math.radians(170.0), velocity_setpoint=np.zeros(3))
+    tl = _Timeline(sim, ctl, [Event(time=0.0, kind="setpoint", yaw=math.radians(-170.0), ramp=1.0)], np.zeros((2, 11)))
+    seen = []
+    for i in range(101):
+        sim.time = i * 0.01
+        tl.setpoints()
+        seen.append(ctl.yaw_setpoint)
+    assert math.degrees(max(seen) - min(seen)) == pytest.approx(20.0)
+    assert math.cos(seen[-1]) == pytest.approx(math.cos(math.radians(-170.0)))
+    assert math.sin(seen[-1]) == pytest.approx(math.sin(math.radians(-170.0)))

@@ -84,6 +84,27 @@ def test_analytic_mode_reproduces_the_predictive_split(fmav):
         assert err < tol, (k, err)
 
 
+def test_prescribed_deflection_does_not_kick_the_body_on_its_first_step(fmav):
+    """The fitted deflection starts with elastic momentum of its own: the first step only records it;
+    handing over its change from the reset's zero would give one step's impulse (measured before the
+    fix: 38 mN on the first step of this case)."""
+    from fmav_mujoco.structure.wing import PrescribedDeflection
+
+    n = fmav.structure.lumps
+    t = np.linspace(0.0, 0.04, 80, endpoint=False)
+    shape = (np.arange(1, n + 1) / n) ** 2
+    bend = 2e-3 * np.sin(2 * np.pi * 25.0 * t)[:, None] * shape  # moving fastest at t = 0
+    struct = PrescribedDeflection(fmav.structure, t, bend, n_harmonics=5, period=0.04)
+    sim = Simulator(fmav, clamp_body=True, aero="none", structure=struct)
+    elastic = []
+    for _ in range(sim.steps_per_wingbeat // 4):
+        sim.step()
+        elastic.append(np.linalg.norm(struct.hinge_wrench[:, 0:3] - sim.loads.wing_array[:, 0:3], axis=1).max())
+    elastic = np.array(elastic)
+    assert elastic[0] < 1e-12 and elastic[1:].max() > 0.0
+    assert elastic[1] < 2.0 * elastic[2:].max()
+
+
 def test_prescribed_deflection_rejects_bad_tables(fmav):
     from fmav_mujoco.structure.wing import PrescribedDeflection
 

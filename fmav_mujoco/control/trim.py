@@ -272,24 +272,35 @@ def refine_trim(start: TrimResult, vehicle: VehicleSpec | str = "fmav", aero="vo
     return out
 
 
-#: central-difference steps and averaging for the vortex tier's derivatives: a larger control step
-#: (4 deg), two wingbeats to settle and two to average, and body-motion steps of 0.2 m/s and 2 rad/s,
-#: so the wake's ~1 % wingbeat-to-wingbeat scatter does not swamp the small speed moments (with the
-#: default 0.05 m/s a lateral speed derivative came out several times too large and the closed-loop
-#: roll oscillation grew)
-VORTEX_DERIVATIVE_OPTIONS = dict(step=math.radians(4.0), settle=2, wingbeats=2, speed_step=0.2, rate_step=2.0)
+#: central-difference options of :func:`control_derivatives` per aero tier. The vortex tier takes a
+#: larger control step (4 deg), two wingbeats to settle and two to average, and body-motion steps of
+#: 0.2 m/s and 2 rad/s, so the wake's ~1 % wingbeat-to-wingbeat scatter does not swamp the small speed
+#: moments (with 0.05 m/s a lateral speed derivative came out several times too large and the
+#: closed-loop roll oscillation grew)
+DERIVATIVE_OPTIONS = {
+    "quasi_steady": dict(step=math.radians(2.0), settle=1, wingbeats=1, speed_step=0.05, rate_step=0.5),
+    "vortex": dict(step=math.radians(4.0), settle=2, wingbeats=2, speed_step=0.2, rate_step=2.0),
+}
 
 
-def tier_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav") -> np.ndarray:
-    """:func:`control_derivatives` with the options of the trim's aero tier (the defaults for the
-    quasi-steady tier, :data:`VORTEX_DERIVATIVE_OPTIONS` for the vortex tier)."""
-    options = VORTEX_DERIVATIVE_OPTIONS if result.aero == "vortex" else {}
-    return control_derivatives(result, vehicle, **options)
+def trim_for_tier(vehicle: VehicleSpec | str = "fmav", aero: str = "quasi_steady", kinematics: Harmonic | None = None,
+                  structure=None, progress=None) -> TrimResult:
+    """Hover trim and control/stability derivatives with the body clamped, for either aero tier: the
+    quasi-steady trim directly, the vortex tier by Newton steps from it (:func:`refine_trim`, whose
+    steps ``progress`` reports)."""
+    vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)
+    if aero == "vortex":
+        start = trim(vehicle, kinematics=kinematics, aero="quasi_steady", structure=structure)
+        result = refine_trim(start, vehicle, aero="vortex", progress=progress)
+    else:
+        result = trim(vehicle, kinematics=kinematics, aero=aero, structure=structure)
+    control_derivatives(result, vehicle)
+    return result
 
 
-def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav", step: float = math.radians(2.0),
-                        aero=None, settle: int = 1, wingbeats: int = 1, speed_step: float = 0.05,
-                        rate_step: float = 0.5) -> np.ndarray:
+def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav", step: float | None = None,
+                        aero=None, settle: int | None = None, wingbeats: int | None = None,
+                        speed_step: float | None = None, rate_step: float | None = None) -> np.ndarray:
     """(4, 4) central-difference d(Fz, Mx, My, Mz)/d(thrust, roll, pitch, yaw) at the trim (clamped).
 
     Channel units are rad (the yaw channel is a downstroke-fraction difference, per unit); stored in
@@ -299,8 +310,14 @@ def control_derivatives(result: TrimResult, vehicle: VehicleSpec | str = "fmav",
     (more of both for the vortex tier, whose wake needs a wingbeat or two to become periodic and
     scatters by about 1 % from one wingbeat to the next). speed_step (m/s) and rate_step (rad/s):
     the prescribed body velocities of the central differences (larger for the vortex tier, whose
-    wingbeat-to-wingbeat scatter otherwise swamps the small speed moments).
+    wingbeat-to-wingbeat scatter otherwise swamps the small speed moments). Options left as None
+    take the tier's values from :data:`DERIVATIVE_OPTIONS`.
     """
+    tier = getattr(aero, "name", aero) or result.aero
+    given = dict(step=step, settle=settle, wingbeats=wingbeats, speed_step=speed_step, rate_step=rate_step)
+    opts = {k: (v if v is not None else DERIVATIVE_OPTIONS.get(tier, DERIVATIVE_OPTIONS["quasi_steady"])[k])
+            for k, v in given.items()}
+    step, settle, wingbeats, speed_step, rate_step = (opts[k] for k in given)
     if not (speed_step > 0 and rate_step > 0):
         raise ValueError(f"speed_step = {speed_step!r} m/s and rate_step = {rate_step!r} rad/s must be positive")
     vehicle = vehicle if isinstance(vehicle, VehicleSpec) else load(vehicle)

@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from ..control.controllers import HoverController, HoverGains
-from ..control.trim import TrimResult, control_derivatives, refine_trim, tier_derivatives, trim
+from ..control.trim import TrimResult, control_derivatives, trim_for_tier
 from ..hover import disturbed_start
 from ..kinematics import (I_PITCH_AMP, I_PITCH_OFF, I_PITCH_PHASE, I_SPLIT, I_STROKE_AMP, I_STROKE_OFF,
                           WingStroke)
@@ -130,7 +130,10 @@ class _Timeline:
                     ctl.velocity_setpoint[:] = 0.0
                     entry.update(position=list(e.position))
                 if e.yaw is not None:
-                    self._yaw_ramp = (t, e.ramp, ctl.yaw_setpoint, e.yaw)
+                    # the short way round (the controller wraps its heading error too): 170 -> -170 deg
+                    # turns 20 deg, not 340
+                    a = ctl.yaw_setpoint
+                    self._yaw_ramp = (t, e.ramp, a, a + math.remainder(e.yaw - a, 2.0 * math.pi))
                     entry.update(yaw=e.yaw)
                 entry.update(ramp=e.ramp)
             self.log.append(entry)
@@ -200,13 +203,7 @@ class _Timeline:
 def _trim_for(s: Scenario, progress: Callable[[str], None]) -> TrimResult:
     vehicle = load(s.vehicle)
     progress(f"trimming {vehicle.name} (body clamped) ...")
-    if s.aero == "vortex":
-        start = trim(vehicle, aero="quasi_steady")
-        result = refine_trim(start, vehicle, aero="vortex", progress=progress)
-    else:
-        result = trim(vehicle, aero=s.aero)
-    tier_derivatives(result, vehicle)
-    return result
+    return trim_for_tier(vehicle, aero=s.aero, progress=progress)
 
 
 def _start_position(vehicle) -> np.ndarray:

@@ -419,18 +419,13 @@ def run_point(job: dict) -> dict:
 
 def _run_free(job: dict, vehicle, kin) -> dict:
     from ..control.controllers import HoverController
-    from ..control.trim import TrimError, refine_trim, tier_derivatives, trim
+    from ..control.trim import TrimError, trim_for_tier
     from ..hover import disturbed_start
     from ..sim import SimulationDiverged, Simulator
 
     structure = None if job.get("structure", "rigid") == "rigid" else "flexible"
     try:
-        if job["aero"] == "vortex":
-            tr = refine_trim(trim(vehicle, kinematics=kin, structure=structure), vehicle, aero="vortex")
-            tr.structure = structure
-        else:
-            tr = trim(vehicle, kinematics=kin, aero=job["aero"], structure=structure)
-        tier_derivatives(tr, vehicle)
+        tr = trim_for_tier(vehicle, aero=job["aero"], kinematics=kin, structure=structure)
     except TrimError as exc:
         return {"values": job["values"], "status": "no_trim", "reason": str(exc), "diverged": True,
                 "mean_lift": None, "mean_power": None, "lift_per_power": None}

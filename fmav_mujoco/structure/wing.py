@@ -560,12 +560,14 @@ class FlexibleWings:
         wing_accelerations(v.xpos, v.xmat, v.cvel, v.xaxis, v.qvel, sim.wing_joint_ids, sim.wing_dof_ids,
                            sim.reference_qdd, sim.wing_body_ids, sim.base_body_id, sim.base_dof, v.qacc, self._acc)
 
-    def _kernel(self, sim, mode: int) -> bool:
+    def _kernel(self, sim, mode: int, react: float | None = None) -> bool:
+        """One structure step; react overrides the root-reaction factor for this step."""
         v = sim.views
         status = structure_step(v.xpos, v.xmat, v.cvel, sim.wing_body_ids, self._acc,
                                 sim.loads.strip_array, sim.loads.wing_array, self._lump, self._strip_am, self._to_lumps,
                                 self._to_strips, self._M, self._C, self._K, self._Ma, self._E, self._G, self._gen, mode,
-                                self._aitken, self._react, self.d, self.v, self.a, self.F_prev, self._mom, sim.strip_flex,
+                                self._aitken, self._react if react is None else react, self.d, self.v, self.a,
+                                self.F_prev, self._mom, sim.strip_flex,
                                 self.split, self.added_mass_load, self.hinge_wrench, self.iterations, self._work)
         if status == 2:
             raise CouplingError(f"aeroelastic sub-iterations did not converge in {int(self._aitken[1])} iterations "
@@ -636,4 +638,7 @@ class PrescribedDeflection(FlexibleWings):
         np.multiply(self._signs, val, out=self.d)
         np.multiply(self._signs, d1, out=self.v)
         np.multiply(self._signs, d2, out=self.a)
-        return self._kernel(sim, MODE_PRESCRIBED)
+        # the fitted motion starts with elastic momentum of its own, which reset() does not know: the
+        # first step only records it (handing over P - 0 would kick the body), later steps hand over
+        # its change
+        return self._kernel(sim, MODE_PRESCRIBED, react=0.0 if self.time == 0.0 else None)

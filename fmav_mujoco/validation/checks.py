@@ -219,10 +219,9 @@ def section_kelvin() -> CheckResult:
         if i % 60 == 59:
             z, gam, _ = sec.vortices()
             shed = np.abs(gam).sum()
-            gamma_bound = -gam.sum()
-            total = _far_field_circulation(sec, radius=4.0 * np.abs(z - 0).max())
+            total = _far_field_circulation(sec, radius=4.0 * np.abs(z).max())
             worst = max(worst, abs(total) / shed)
-            ok = ok and abs(total) < 1e-12 * shed and abs(gamma_bound + gam.sum()) <= 1e-12 * shed
+            ok = ok and abs(total) < 1e-12 * shed
     return _result("section.kelvin", "total circulation / total shed |Gamma| (max over the run)", worst, 0.0, 1e-12,
                    "-", ok, "Kelvin's circulation theorem", "m < tol", section=sec)
 
@@ -340,6 +339,8 @@ def section_wake_management_45() -> CheckResult:
     """Both edges shedding at 45 deg over 100 chords (dt 0.05 c/U): Spalart merging beyond a chord from
     the plate bounds the count, and the mean lift over 10-100 chords stays within 3 % of the
     unmanaged wake's."""
+    from ..aero import vortex_kernels as vk
+
     sec_m, managed = _start_45(0.05, 100.0, True)
     _, free = _start_45(0.05, 100.0, False)
     m = U * managed.t_force / C >= 10.0
@@ -352,7 +353,7 @@ def section_wake_management_45() -> CheckResult:
                    0.0, 0.03, "-", change < 0.03 and drag_change < 0.03 and bounded, "issue 3 acceptance",
                    "m < tol (lift and drag), count bounded",
                    detail=f"drag change {drag_change:.4f}; vortices managed max {managed.n_vortices.max()}, "
-                          f"unmanaged {free.n_vortices[-1]}; merges {sec_m.st[13]:.0f}",
+                          f"unmanaged {free.n_vortices[-1]}; merges {sec_m.st[vk.S_MERGED]:.0f}",
                    managed=managed, free=free, section=sec_m)
 
 

@@ -120,10 +120,6 @@ def _markdown(results, figs, wall, quick, groups) -> str:
                      format_value(r.tolerance), r.criterion, r.unit, "PASS" if r.passed else "**FAIL**", r.source]
             lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
         lines.append("")
-    lines += ["## Not in the table", "",
-              "The cases of the open vortex-robustness work stay plain tests: the 2-D hover stress test, the "
-              "section's time-step convergence and wake management (tests/test_vortex2d.py), and the vortex "
-              "tier's time-step convergence (tests/test_vortex_strips.py, a strict xfail).", ""]
     if figs:
         lines += ["## Figures", ""]
         for title, path in figs:
