@@ -134,8 +134,9 @@ def test_bad_amalgamation_arguments(merge, name):
 
 @pytest.mark.xfail(strict=True, reason="issue 3 open: 0.01 -> 0.005 c/U changes the 45 deg lift history by 3.3 % "
                                        "RMS over 8 chords (2.7 % over 0.5-3 chords; 0.005 -> 0.0025: 2.7 %, 1.75 %), "
-                                       "the bar is 2 %: the timing of the first LEV's detachment (3 chords) and of the "
-                                       "street after it still moves with the step")
+                                       "the bar is 2 %. A 1 % change of the step alone moves it 0.5-0.9 %; forward "
+                                       "Euler's orbit growth inflates the early LEV in proportion to the step, and the "
+                                       "trailing-edge vortex formed as the first LEV passes (3-5 chords) differs most")
 def test_time_step_convergence_at_45_deg():
     r = checks.section_time_step_convergence_45()
     assert r.passed, r
@@ -272,3 +273,24 @@ def test_a_translating_leading_edge_sheet_is_not_restarted_at_small_steps():
     x = h.t
     rate = h.shed_le[(x > 0.3) & (x < 1.0)] / dt
     assert np.abs(np.diff(rate)).mean() < 0.05 * np.abs(rate.mean())
+
+
+def test_rk2_leading_edge_shedding_converges_in_the_step():
+    """45-deg start, both edges shedding, scheme "rk2" with its default core (0.0125 c): the
+    leading-edge shedding rate over 0.3-1 chord is the same at dt 0.005 and 0.0025 c/U within 1 %, with
+    no crossing or guard correction (measured 1.853, 1.857 U^2). With the 0.025 c core the resolved
+    early leading-edge vortex (radius ~0.011 c) is smaller than the core, stays on the edge and is
+    pressed into the plate: the rate fell to 0.12 U^2 with 655 corrections, which looked like a defect
+    of the scheme. Forward Euler (0.025 c) still sheds at about 1.8 U^2 at these steps, because its
+    growth of orbits inflates that vortex in proportion to the step."""
+    from fmav_mujoco.aero import vortex_kernels as vk
+
+    rates = {}
+    for dt in (0.005, 0.0025):
+        sec = VortexSection(1.0, dt, lev="kutta", scheme="rk2")
+        assert sec.params[vk.P_CORE] == 0.0125
+        h = sec.run(impulsive_start(1.0, 45.0), int(round(1.0 / dt)))
+        assert sec.st[vk.S_GUARDED] == 0
+        rates[dt] = float(np.mean(h.shed_le[(h.t > 0.3) & (h.t < 1.0)]) / dt)
+    assert abs(rates[0.0025] / rates[0.005] - 1.0) < 0.01, rates
+    assert 1.5 < abs(rates[0.0025]) < 2.2, rates  # Euler at these steps: 1.79, 1.78

@@ -123,6 +123,45 @@ def test_vortex_tier_options_are_checked():
         VortexAero(lev="sometimes")
     with pytest.raises(ValueError, match="aero"):
         Simulator("fmav", aero="vortex2")
+    with pytest.raises(ValueError, match="wake_wingbeats"):
+        VortexAero(wake_wingbeats=0.0)
+    with pytest.raises(ValueError, match="max_vortices"):
+        VortexAero(max_vortices=8)
+    with pytest.raises(ValueError, match="merge_start"):
+        VortexAero(max_vortices=100, merge_start=200)
+    with pytest.raises(ValueError, match="exceeds the cap"):
+        Simulator("robofly", aero=VortexAero(merge_start=1000))  # two wingbeats of wake: 397 vortices
+
+
+def test_vortex_budget_follows_the_step():
+    """The amalgamation cap is a length of wake history (wake_wingbeats), not a count: twice the
+    section steps per wingbeat, twice the vortices; trailing-edge-only sections shed half as many."""
+    caps = {}
+    for every, lev in ((10, "kutta"), (5, "kutta"), (10, "none")):
+        sim = Simulator("robofly", aero=VortexAero(update_every=every, lev=lev))
+        caps[every, lev] = sim.aero.max_vortices
+        assert sim.aero.merge.hard == sim.aero.max_vortices
+        assert sim.aero.capacity > 2 * sim.aero.max_vortices
+    assert caps[10, "kutta"] == 397  # 2 wingbeats x 2 vortices x 99.2 section steps per wingbeat
+    assert caps[5, "kutta"] == 794
+    assert caps[10, "none"] == 199
+    fixed = Simulator("robofly", aero=VortexAero(update_every=5, max_vortices=300))
+    assert fixed.aero.max_vortices == 300
+
+
+def test_time_step_convergence_with_trailing_edge_shedding_only():
+    """Attached flow (no leading-edge vortex, a periodic wake) and no strength threshold: 100 -> 200 ->
+    500 section steps per wingbeat move the Robofly delayed-rotation mean lift by < 1 % each (measured
+    -0.5 %, -0.9 %): the decay and the amalgamation cap, a length of wake history, are step-consistent."""
+    r = checks.vortex_time_step_convergence_attached(0.0)
+    assert r.passed, r
+
+
+@pytest.mark.xfail(strict=True, reason="known defect: the tier's default strength threshold for dropping wake "
+                                       "vortices (drop = 0.03 u_ref c) removes more of the wake at finer steps: "
+                                       "-2.7 % and -7.8 % from 100 to 200 to 500 steps per wingbeat (see VortexAero)")
+def test_time_step_convergence_with_trailing_edge_shedding_only_default_drop():
+    assert checks.vortex_time_step_convergence_attached().passed
 
 
 def test_section_steps_per_wingbeat_at_least_100():

@@ -147,21 +147,24 @@ class VortexSection:
         lesp_crit: critical |LESP| for lev="lesp".
         u_ref: constant reference speed of the LESP normalisation and of the amalgamation criterion, m/s.
         core: desingularisation core radius as a fraction of the chord (applied in the circle plane
-            to vortices and images alike). The default 0.025 is where the 45-deg start's shedding
-            rates converge with the step: over 0.3-1 chord the leading-edge rate is 1.87, 1.82,
-            1.79, 1.78 U^2 at dt = 0.02, 0.01, 0.005, 0.0025 c/U (with 0.05: 1.78, 1.70, 1.54,
-            1.25 -- the sheet near the edge is then smoothed over more of its length as the step
-            falls). The step converges only once u_ref dt is well below the core; coarser steps
-            (the 2-D hover and wake-management checks run at about two cores per step) stay stable
-            but are not converged in the step.
+            to vortices and images alike); None: 0.025 with "euler", 0.0125 with "rk2". Resolved in
+            the step, the 45-deg start's early leading-edge vortex is smaller than a 0.025 c core (rk2:
+            circulation-weighted radius 0.011 c at 0.15 chord, converged in dt); it then stays on the
+            edge and is pressed into the plate, and the leading-edge rate over 0.3-1 chord falls to
+            0.12 U^2 (rk2 at dt 0.0025 c/U, 655 crossing and guard corrections; euler likewise at
+            0.000625, 618 in 0.3 chord). Forward Euler's growth of every orbit (|1 + i omega dt| > 1)
+            inflates that vortex in proportion to the step (radius 0.052, 0.032, 0.018 c at dt 0.01,
+            0.0025, 0.000625), which made 0.025 look converged with "euler": 1.82, 1.79, 1.78, 1.74
+            U^2 at dt 0.01, 0.005, 0.0025, 0.00125 c/U, then 1.48 at 0.000625. With 0.0125 "rk2"
+            gives 1.85, 1.85, 1.86, 1.85 U^2 over the first four, without corrections. The step
+            converges only once u_ref dt is well below the core; coarser steps (the 2-D hover and
+            wake-management checks run at about two cores per step) stay stable but are not
+            converged in the step.
         eps_z: regularisation of 1/z' in the convection velocity (keeps vortices next to an edge from
             being catapulted).
         guard: vortices closer than (1 + guard) a to the circle are pushed out (impulse change booked).
-        scheme: "euler" (the seed's forward Euler) or "rk2" (Heun). Known defect of "rk2", not yet
-            understood: below about 0.005 c/U with both edges shedding it drives the leading-edge sheet
-            into the plate (45 deg start, dt 0.0025 c/U: 655 crossing and guard corrections in the first
-            chord, none with "euler"; leading-edge shedding rate 0.12 U^2 against 1.78). Use "euler"
-            there.
+        scheme: "euler" (the seed's forward Euler) or "rk2" (Heun); see ``core`` for the step
+            convergence of each.
         substep_tol: most chord lengths an edge may travel in one sub-step; max_substeps: cap.
         merge: an :class:`Amalgamation`, or None to keep every vortex.
         vmax_factor: a vortex faster than this times u_ref means divergence.
@@ -194,7 +197,7 @@ class VortexSection:
     """
 
     def __init__(self, chord: float, dt: float, *, rho: float = 1.0, lev: str = "kutta", lesp_crit: float = 0.0,
-                 u_ref: float = 1.0, core: float = 0.025, eps_z: float = 0.1, guard: float = 0.05,
+                 u_ref: float = 1.0, core: float | None = None, eps_z: float = 0.1, guard: float = 0.05,
                  scheme: str = "euler", substep_tol: float = 0.05, max_substeps: int = 16,
                  merge: Amalgamation | None = None, vmax_factor: float = 200.0, capacity: int = 1024,
                  te_shedding: bool = True, capture: bool = True, decay_time: float = 0.0, drop: float = 1e-3,
@@ -204,6 +207,8 @@ class VortexSection:
                             ("substep_tol", substep_tol), ("vmax_factor", vmax_factor)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} = {value!r} must be a positive finite number")
+        if core is None:
+            core = 0.0125 if scheme == "rk2" else 0.025
         if not (math.isfinite(core) and core > 0):
             raise ValueError(f"core = {core!r} must be a positive fraction of the chord")
         for name, value in (("eps_z", eps_z), ("guard", guard), ("lesp_crit", lesp_crit)):
@@ -228,7 +233,8 @@ class VortexSection:
         self.merge = merge
         p = np.zeros(vk.N_PARAMS)
         p[vk.P_CHORD], p[vk.P_RHO], p[vk.P_CORE], p[vk.P_EPS_Z], p[vk.P_GUARD] = chord, rho, core, eps_z, guard
-        p[vk.P_LESP_CRIT], p[vk.P_U_REF], p[vk.P_LEV_MODE], p[vk.P_SCHEME] = lesp_crit, u_ref, _LEV[lev], _SCHEMES[scheme]
+        p[vk.P_LESP_CRIT], p[vk.P_U_REF] = lesp_crit, u_ref
+        p[vk.P_LEV_MODE], p[vk.P_SCHEME] = _LEV[lev], _SCHEMES[scheme]
         p[vk.P_SUB_TOL], p[vk.P_SUB_MAX] = substep_tol, int(max_substeps)
         m = merge or Amalgamation(limit=2**62, hard=2**62)
         p[vk.P_MERGE_V0], p[vk.P_MERGE_D0] = m.v0, m.d0
@@ -289,7 +295,8 @@ class VortexSection:
         while self.n + 2 * int(self.params[vk.P_SUB_MAX]) + 2 > self.z.size:
             self._grow()
         row = np.zeros(vk.N_OUT)
-        vk.section_step(self.params, self.st, self.z, self.gam, self.edge, self._kin, kin1, self.dt, self.work, self.rbuf, self.taken, row)
+        vk.section_step(self.params, self.st, self.z, self.gam, self.edge, self._kin, kin1, self.dt, self.work,
+                        self.rbuf, self.taken, row)
         err = int(row[vk.O_ERR])
         if err != vk.ERR_NONE:
             what = {vk.ERR_NONFINITE: "non-finite values", vk.ERR_RUNAWAY: "a runaway vortex velocity",

@@ -313,7 +313,8 @@ def vortex_strip_step(xpos, xmat, cvel, xaxis, qvel, qacc, subtree_com, jnt, dof
     """One physics step of the vortex tier (one numba call; the section advance is parallel).
 
     advance: whether the sections take a section step of dt_sec now (else the held circulatory
-    loads are reused); n_advanced: section steps taken so far (0: the first one starts from rest). status[0] = the first failing section (-1 if none), status[1] = its error code.
+    loads are reused); n_advanced: section steps taken so far (0: the first one starts from rest).
+    status[0] = the first failing section (-1 if none), status[1] = its error code.
     Returns False on any failure.
     """
     status[0] = -1
@@ -392,8 +393,14 @@ class VortexAero:
     Args:
         lev: leading-edge shedding, "kutta" (Ansari: always), "lesp" (gated by the leading-edge
             suction parameter) or "none"; lesp_crit: the critical LESP for "lesp".
-        max_vortices: per section, the hard cap of the amalgamation (above it old vortices merge
-            whatever the criterion; cost per step ~ strips x n^2).
+        wake_wingbeats: per section, the vortex budget as a length of wake history: the hard cap of
+            the amalgamation is the number of vortices the section sheds in this many wingbeats (two per
+            section step, one with ``lev="none"``), so the wake kept, in time, does not depend on the
+            step (the default, 2, is the former fixed cap of 400 at 100 steps per wingbeat; with the
+            default decay, vorticity two wingbeats old keeps e^-8 of its strength).
+        max_vortices: a fixed cap instead (an integer >= 16); above it old vortices merge whatever the
+            criterion (cost per step ~ strips x n^2). A fixed count keeps less wake, in time, at finer
+            steps: the mean loads then depend on the step.
         merge_start: Spalart amalgamation of old wake vortices starts above this many per section
             (default: only at the hard cap; with the wake decay on, the count stays bounded without
             merging, and merged strong vortices returning to a hovering plate are what makes the
@@ -404,11 +411,18 @@ class VortexAero:
             A 2-D strip keeps all the vorticity it ever shed around it, where in 3-D the downwash
             and the tip and root vortices carry it away within about a stroke; without this closure a
             hovering strip's old wake returns to the plate and the loads grow chaotic (see
-            :func:`~fmav_mujoco.aero.vortex_kernels._decay`). drop: vortices weaker than
-            ``drop * u_ref * chord`` are removed.
-        core: vortex core radius, fraction of the local chord (0.025, the 2-D section's default: the
-            Robofly symmetric-rotation mean lift changes by +1.2 % / +7.7 % from 99 to 198 / 331 section
-            steps per wingbeat, 10-wingbeat means; with 0.05 by +2.2 % / +9.2 %); eps_z, guard,
+            :func:`~fmav_mujoco.aero.vortex_kernels._decay`). drop: vortices beyond ``near_field``
+            weaker than ``drop * u_ref * chord`` are removed. Known defect: a fixed strength threshold
+            is not step-consistent (every vortex carries circulation ~ the step, so finer steps remove
+            more of the wake, young vortices included): with trailing-edge shedding only the Robofly
+            mean lift moves -2.7 % / -7.8 % from 100 to 200 / 500 section steps per wingbeat, against
+            -0.5 % / -0.9 % with drop = 0. It stays on because it also keeps the hovering strips'
+            amalgamation from building strong vortices: with drop = 0 the 2 s free flight restarted
+            sections 14 times (5 in one section), against once with it.
+        core: vortex core radius, fraction of the local chord; None: the 2-D section's default for the
+            scheme (0.025 with "euler": the Robofly symmetric-rotation mean lift changes by +1.2 % /
+            +7.7 % from 99 to 198 / 331 section steps per wingbeat, 10-wingbeat means; with 0.05 by
+            +2.2 % / +9.2 %; 0.0125 with "rk2"); eps_z, guard,
             capture, scheme: as
             :class:`~fmav_mujoco.aero.vortex2d.VortexSection`. precision: of the sections' pair sums,
             "single" (default: the speed target) or "double" (see ``VortexSection``).
@@ -423,25 +437,29 @@ class VortexAero:
             from the reference accelerations) or "explicit" (the naive hand-off of the wing's own
             MuJoCo motion and of the sections' added-mass impulse; unstable in heavy fluids).
 
-    Attributes (after ``bind``): n_sections, update_every, dt_section (s), steps_per_wingbeat
-    (section steps per wingbeat), u_ref (per section reference speed, m/s).
+    Attributes (after ``bind``, set from the step at ``reset``): n_sections, update_every, dt_section
+    (s), steps_per_wingbeat (section steps per wingbeat), u_ref (per section reference speed, m/s),
+    max_vortices (the per-section cap).
     """
 
     name = "vortex"
 
-    def __init__(self, lev: str = "kutta", lesp_crit: float = 0.0, max_vortices: int = 400,
-                 merge_start: int | None = None, merge_v0: float = 1e-2, near_field: float = 0.5,
-                 decay_wingbeats: float = 0.25, drop: float = 0.03, core: float = 0.025, eps_z: float = 0.1,
+    def __init__(self, lev: str = "kutta", lesp_crit: float = 0.0, wake_wingbeats: float = 2.0,
+                 max_vortices: int | None = None, merge_start: int | None = None, merge_v0: float = 1e-2,
+                 near_field: float = 0.5, decay_wingbeats: float = 0.25, drop: float = 0.03,
+                 core: float | None = None, eps_z: float = 0.1,
                  guard: float = 0.05, capture: bool = True, scheme: str = "euler", substep_tol: float = 0.15,
                  max_substeps: int = 8, min_steps_per_wingbeat: int = 100, update_every: int | None = None,
                  coupling: str = "prescribed", shed_limit: float = 3.0, precision: str = "single") -> None:
         if coupling not in COUPLING:
             raise ValueError(f"coupling = {coupling!r}; allowed: {sorted(COUPLING)}")
-        if int(max_vortices) != max_vortices or max_vortices < 16:
-            raise ValueError(f"max_vortices = {max_vortices!r} must be an integer >= 16")
-        merge_start = max_vortices if merge_start is None else merge_start
-        if int(merge_start) != merge_start or not (8 <= merge_start <= max_vortices):
-            raise ValueError(f"merge_start = {merge_start!r} must be an integer in [8, max_vortices]")
+        if not (isinstance(wake_wingbeats, (int, float)) and math.isfinite(wake_wingbeats) and wake_wingbeats > 0):
+            raise ValueError(f"wake_wingbeats = {wake_wingbeats!r} must be a positive number of wingbeats")
+        if max_vortices is not None and (int(max_vortices) != max_vortices or max_vortices < 16):
+            raise ValueError(f"max_vortices = {max_vortices!r} must be None or an integer >= 16")
+        if merge_start is not None and (int(merge_start) != merge_start or merge_start < 8
+                                        or (max_vortices is not None and merge_start > max_vortices)):
+            raise ValueError(f"merge_start = {merge_start!r} must be None or an integer in [8, max_vortices]")
         if not (math.isfinite(decay_wingbeats) and decay_wingbeats >= 0):
             raise ValueError(f"decay_wingbeats = {decay_wingbeats!r} must be a non-negative number (0: no decay)")
         if not (math.isfinite(near_field) and near_field >= 0):
@@ -453,9 +471,15 @@ class VortexAero:
         self.options = dict(lev=lev, lesp_crit=lesp_crit, core=core, eps_z=eps_z, guard=guard, capture=capture,
                             scheme=scheme, substep_tol=substep_tol, max_substeps=max_substeps, drop=drop,
                             precision=precision)
-        self.max_vortices = int(max_vortices)
+        self.wake_wingbeats = float(wake_wingbeats)
+        self._fixed_cap = None if max_vortices is None else int(max_vortices)
+        self._merge_start = None if merge_start is None else int(merge_start)
+        self._merge_v0, self._near_field = float(merge_v0), float(near_field)
+        #: per-section cap of the amalgamation (set from the step at ``reset``)
+        self.max_vortices = self._fixed_cap
         self.decay_wingbeats = float(decay_wingbeats)
-        self.merge = Amalgamation(limit=int(merge_start), hard=int(max_vortices), v0=merge_v0, near=near_field)
+        cap = max(self._fixed_cap or 16, self._merge_start or 0)
+        self.merge = Amalgamation(limit=self._merge_start or cap, hard=cap, v0=merge_v0, near=near_field)
         self.min_steps_per_wingbeat = int(min_steps_per_wingbeat)
         self._update_every = None if update_every is None else int(update_every)
         if not (math.isfinite(shed_limit) and shed_limit >= 0):
@@ -486,14 +510,7 @@ class VortexAero:
         self._status = np.zeros(2, dtype=np.int64)
         #: per section, how often its wake was dropped and restarted (see ``shed_limit``)
         self.restarts = np.zeros(ns, dtype=np.int64)
-        cap = self.max_vortices + 2 * int(self.options["max_substeps"]) + 64
-        self.capacity = cap
-        self._z = np.zeros((ns, cap), dtype=np.complex128)
-        self._gam = np.zeros((ns, cap))
-        self._edge = np.zeros((ns, cap), dtype=np.int8)
-        self._work = np.zeros((ns, 5, cap), dtype=np.complex128)
-        self._rbuf = np.zeros((ns, 8, 2 * cap), dtype=PRECISIONS[self.options["precision"]])
-        self._taken = np.zeros((ns, cap), dtype=np.int8)
+        self.capacity = 0  # the vortex arrays are sized by the step, at reset
         self._st = np.zeros((ns, vk.N_STATE))
         self._prm = np.zeros((ns, vk.N_PARAMS))
 
@@ -507,6 +524,19 @@ class VortexAero:
         self.dt_section = k * sim.dt
         self.steps_per_wingbeat = spw_phys / k
         u_ref = self._reference_speeds()
+        if self._fixed_cap is None:
+            per_step = 1 if self.options["lev"] == "none" else 2
+            self.max_vortices = max(16, int(math.ceil(per_step * self.wake_wingbeats * self.steps_per_wingbeat)))
+        merge_start = self._merge_start or self.max_vortices
+        if merge_start > self.max_vortices:
+            raise ValueError(f"merge_start = {merge_start} exceeds the cap of {self.max_vortices} vortices per "
+                             f"section ({self.wake_wingbeats} wingbeats of wake at {self.steps_per_wingbeat:.4g} "
+                             "steps per wingbeat)")
+        self.merge = Amalgamation(limit=merge_start, hard=self.max_vortices, v0=self._merge_v0, near=self._near_field)
+        # above the cap at most 8 merges per step, and near-field vortices never merge: room to spare
+        capacity = 2 * self.max_vortices + 2 * int(self.options["max_substeps"]) + 64
+        if capacity != self.capacity:
+            self._alloc_vortices(capacity)
         n = sim.strips.n
         for w in range(len(sim.sides)):
             for i in range(n):
@@ -516,6 +546,16 @@ class VortexAero:
                                     decay_time=self.decay_wingbeats / f, **self.options)
                 self._prm[s] = sec.params
         self.u_ref = np.tile(u_ref, len(sim.sides))
+
+    def _alloc_vortices(self, cap: int) -> None:
+        ns = self.n_sections
+        self.capacity = cap
+        self._z = np.zeros((ns, cap), dtype=np.complex128)
+        self._gam = np.zeros((ns, cap))
+        self._edge = np.zeros((ns, cap), dtype=np.int8)
+        self._work = np.zeros((ns, 5, cap), dtype=np.complex128)
+        self._rbuf = np.zeros((ns, 8, 2 * cap), dtype=PRECISIONS[self.options["precision"]])
+        self._taken = np.zeros((ns, cap), dtype=np.int8)
 
     def _reference_speeds(self) -> np.ndarray:
         """Per-strip reference speed: the strip radius times the peak stroke rate of the wingbeat, m/s."""

@@ -343,14 +343,15 @@ def run_scenario(s: Scenario, out_dir: str | Path | None = None, trim_result: Tr
                     rec.rec.log(f"world/obstacles/{m.geom(int(g)).name}", arch, static=True)
     t0 = time.perf_counter()
 
-    def sample(gust: np.ndarray) -> None:
+    def sample(gust: np.ndarray, clear: float | None = None) -> None:
+        """One row of states and loads; clear: this step's clearance if already computed."""
         b = sim.body
         sp = setpoint if ctl is None else ctl.setpoint
         yaw_sp = 0.0 if ctl is None else ctl.yaw_setpoint
         vsp = np.zeros(3) if ctl is None else ctl.velocity_setpoint
         row = [sim.time, *b.position_world, *b.euler, *b.velocity_world, *b.angular_velocity_body, *sp, yaw_sp, *vsp]
         if arena is not None:
-            row.append(_clearance(arena)[0])
+            row.append(_clearance(arena)[0] if clear is None else clear)
         states.append(row)
         f = wa[:, 0:3].sum(axis=0)
         loads.append([sim.time, *f, wa[0, 2], wa[1, 2], *gust])
@@ -371,6 +372,7 @@ def run_scenario(s: Scenario, out_dir: str | Path | None = None, trim_result: Tr
         d.xfrc_applied[root] = gust
         sim.step()
         lift_sum += wa[:, 2].sum()
+        clear = None
         if arena is not None:
             clear, touch = _clearance(arena)
             min_clear = min(min_clear, clear)
@@ -381,7 +383,7 @@ def run_scenario(s: Scenario, out_dir: str | Path | None = None, trim_result: Tr
         if rec is not None:
             rec.record(scalars())
         if (k + 1) % s.sample_every == 0 or k + 1 == n_total:
-            sample(gust)
+            sample(gust, clear)
             sp = setpoint if ctl is None else ctl.setpoint
             b = sim.body
             dev_max = max(dev_max, float(np.linalg.norm(b.position_world - sp)))

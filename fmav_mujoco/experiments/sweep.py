@@ -77,6 +77,8 @@ from typing import Callable, TextIO
 import numpy as np
 from numba import njit
 
+from .scenario import AERO_TIERS
+
 __all__ = ["SweepSpec", "SweepReport", "grid_points", "lhs_points", "latin_hypercube", "sweep_points", "run_point",
            "run_sweep", "load_results", "parse_sweep", "load_sweep", "shipped_sweeps", "ProgressLine", "MAX_WORKERS",
            "PARAMETERS"]
@@ -86,7 +88,6 @@ ENGINES = ("local", "dask")
 MODES = ("clamped", "free")
 SAMPLINGS = ("grid", "lhs")
 STRUCTURES = ("rigid", "flexible")
-AERO_TIERS = ("quasi_steady", "vortex")
 _WING_FIELDS = ("stroke_amplitude", "stroke_offset", "stroke_shape", "split_cycle", "pitch_amplitude",
                 "pitch_sharpness", "pitch_phase", "pitch_offset", "deviation_amplitude", "deviation_phase",
                 "deviation_offset")

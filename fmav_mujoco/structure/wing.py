@@ -198,7 +198,8 @@ def structure_step(xpos, xmat, cvel, wing_body, acc, strip_out, wing_out, lump, 
     generalised-alpha effective matrix (with (1 - af) Ma for mode 1), G = (1 - af) E Ma (modes 0, 2);
     gen = [h, beta, gamma, am, af]; mode: 0 staggered, 1 implicit, 2 Aitken, 3 prescribed (d, v, a
     given, not integrated); aitken = [tol, max_iter, omega0, omega_first_max, omega_min, omega_max];
-    react: 1.0 hands the elastic root reaction to ``hinge``, 0.0 leaves it out; d, v, a, f_prev (n_wings, 2n) state (updated); mom_prev (n_wings, 6) the elastic momentum (N s) and
+    react: 1.0 hands the elastic root reaction to ``hinge``, 0.0 leaves it out; d, v, a, f_prev (n_wings, 2n)
+    state (updated); mom_prev (n_wings, 6) the elastic momentum (N s) and
     angular momentum about the world origin (N m s) handed over at the previous step (updated);
     flex (n_wings, n_strips, 3), split (n_wings, 3), added (n_wings,) (the elastic added mass's normal
     load on the lumps, N, part of split's A), hinge (n_wings, 6) outputs (hinge: world force, N, and
@@ -213,6 +214,11 @@ def structure_step(xpos, xmat, cvel, wing_body, acc, strip_out, wing_out, lump, 
     h, beta, gamma, am, af = gen[0], gen[1], gen[2], gen[3], gen[4]
     dp, vp, rhs, F, ak, r_old, ahat, fam = work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7]
     status = 0
+    am_on = False
+    for j in range(ns):
+        if strip_am[j, 2] != 0.0:
+            am_on = True
+            break
     for w in range(wing_body.shape[0]):
         R = xmat[wing_body[w]]
         cw = cvel[wing_body[w]]
@@ -334,33 +340,34 @@ def structure_step(xpos, xmat, cvel, wing_body, acc, strip_out, wing_out, lump, 
         # the elastic added mass per strip, -m_a (w'' + y_mid twist'') at its mid-chord along the wing
         # normal (ak: the acceleration the structure was loaded with), into the aero tier's strip and
         # wing arrays, so that they hold the whole aerodynamic load
-        if mode == MODE_PRESCRIBED:
-            for k in range(nd):
-                ak[k] = a[w, k]
-        wfz = 0.0
-        wmx = 0.0
-        wmy = 0.0
-        for j in range(ns):
-            xj, yj = strip_am[j, 0], strip_am[j, 1]
-            an = 0.0
-            for i in range(n):
-                an += to_strips[j, i] * (ak[i] + yj * ak[n + i])
-            fj = -strip_am[j, 2] * an
-            so = strip_out[w, j]
-            so[S_FORCE_WING + 2] += fj
+        if am_on:  # (off: every strip's added mass is zero)
+            if mode == MODE_PRESCRIBED:
+                for k in range(nd):
+                    ak[k] = a[w, k]
+            wfz = 0.0
+            wmx = 0.0
+            wmy = 0.0
+            for j in range(ns):
+                xj, yj = strip_am[j, 0], strip_am[j, 1]
+                an = 0.0
+                for i in range(n):
+                    an += to_strips[j, i] * (ak[i] + yj * ak[n + i])
+                fj = -strip_am[j, 2] * an
+                so = strip_out[w, j]
+                so[S_FORCE_WING + 2] += fj
+                for k in range(3):
+                    so[S_FORCE_WORLD + k] += R[3 * k + 2] * fj
+                    so[S_MOMENT_WORLD + k] += R[3 * k] * yj * fj - R[3 * k + 1] * xj * fj
+                wfz += fj
+                wmx += yj * fj
+                wmy -= xj * fj
+            wo = wing_out[w]
+            wo[W_FORCE_WING + 2] += wfz
+            wo[W_MOMENT_WING] += wmx
+            wo[W_MOMENT_WING + 1] += wmy
             for k in range(3):
-                so[S_FORCE_WORLD + k] += R[3 * k + 2] * fj
-                so[S_MOMENT_WORLD + k] += R[3 * k] * yj * fj - R[3 * k + 1] * xj * fj
-            wfz += fj
-            wmx += yj * fj
-            wmy -= xj * fj
-        wo = wing_out[w]
-        wo[W_FORCE_WING + 2] += wfz
-        wo[W_MOMENT_WING] += wmx
-        wo[W_MOMENT_WING + 1] += wmy
-        for k in range(3):
-            wo[W_FORCE_WORLD + k] += R[3 * k + 2] * wfz
-            wo[W_MOMENT_WORLD + k] += R[3 * k] * wmx + R[3 * k + 1] * wmy
+                wo[W_FORCE_WORLD + k] += R[3 * k + 2] * wfz
+                wo[W_MOMENT_WORLD + k] += R[3 * k] * wmx + R[3 * k + 1] * wmy
         # root wrench: the aerodynamic one (with the elastic added mass, above) minus the change over the
         # step of the elastic motion's momentum and angular momentum (world; the beam state at the end of
         # the step in this step's frame, so that the sum telescopes); the split
@@ -615,7 +622,8 @@ class PrescribedDeflection(FlexibleWings):
         if np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
             raise ValueError("time column must be finite and strictly increasing")
         if bending.shape != (t.size, props.lumps):
-            raise ValueError(f"bending must have shape ({t.size}, {props.lumps}) (samples x lumps), got {bending.shape}")
+            raise ValueError(f"bending must have shape ({t.size}, {props.lumps}) (samples x lumps), "
+                             f"got {bending.shape}")
         twist = np.zeros_like(bending) if twist is None else np.asarray(twist, dtype=float)
         if twist.shape != bending.shape:
             raise ValueError(f"twist must have the shape of bending {bending.shape}, got {twist.shape}")

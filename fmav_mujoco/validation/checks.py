@@ -846,7 +846,8 @@ def robofly_translating_lift() -> CheckResult:
     tol = ref.ROBOFLY_TRANSLATION_TOLERANCE
     lo, hi = ref.ROBOFLY_TRANSLATION_CHORDS
     return _result("robofly.translating_lift_vortex",
-                   f"vortex tier, wing translating at 45 deg: C_L over {lo:g}-{hi:g} chords", cl, target, tol, "-", abs(cl / target - 1.0) < tol, _DLS + ", C_L(45 deg)",
+                   f"vortex tier, wing translating at 45 deg: C_L over {lo:g}-{hi:g} chords", cl, target, tol, "-",
+                   abs(cl / target - 1.0) < tol, _DLS + ", C_L(45 deg)",
                    "|m/r - 1| < tol", run=run, target=target)
 
 
@@ -880,16 +881,19 @@ def robofly_advanced_highest(tier: str) -> CheckResult:
 
 
 @lru_cache(maxsize=None)
-def robofly_mean_cl(n_strips: int, every: int, case: str = "symmetric") -> tuple[float, float]:
-    """Robofly, ``case`` rotation (symmetric by default), vortex tier with n_strips strips and sections
-    every ``every`` physics steps: (mean C_L over wingbeats 3-12, section steps per wingbeat). Cached.
-    Ten wingbeats: single wingbeats' means scatter by about 1.5 % (the wake is chaotic), so a
-    3-wingbeat mean could not resolve the 2 % convergence bars."""
+def robofly_mean_cl(n_strips: int, every: int, case: str = "symmetric", lev: str = "kutta",
+                    drop: float | None = None) -> tuple[float, float]:
+    """Robofly, ``case`` rotation (symmetric by default), vortex tier with n_strips strips, leading-edge
+    shedding ``lev``, wake threshold ``drop`` (None: the tier's default) and sections every ``every``
+    physics steps: (mean C_L over wingbeats 3-12, section steps per wingbeat). Cached. Ten
+    wingbeats: single wingbeats' means scatter by about 1.5 % (the wake is chaotic), so a 3-wingbeat
+    mean could not resolve the 2 % convergence bars."""
     from ..aero.vortex_strips import VortexAero
     from . import robofly as rb
 
-    run = rb.fly_robofly(rb.rotation_cases()[case], aero=VortexAero(update_every=every), n_wingbeats=12,
-                         n_strips=n_strips, skip_wingbeats=2)
+    opts = {} if drop is None else {"drop": drop}
+    run = rb.fly_robofly(rb.rotation_cases()[case], aero=VortexAero(lev=lev, update_every=every, **opts),
+                         n_wingbeats=12, n_strips=n_strips, skip_wingbeats=2)
     return run.mean_cl, run.steps_per_wingbeat / every
 
 
@@ -914,6 +918,24 @@ def vortex_time_step_convergence(case: str = "symmetric") -> CheckResult:
                    change, 0.0, 0.02, "-", change < 0.02, "issue 4 acceptance (convergence)", "m < tol",
                    detail=f"mean C_L {spw_base:.1f} steps/wb {base:.4f}, {spw_fine:.1f} steps/wb {fine:.4f}",
                    steps=(spw_base, spw_fine))
+
+
+def vortex_time_step_convergence_attached(drop: float | None = None) -> CheckResult:
+    """Vortex tier with trailing-edge shedding only (attached flow: a periodic wake, no chaos), Robofly
+    delayed rotation, wake threshold ``drop`` (None: the tier's default): 100 -> 200 and 200 -> 500
+    section steps per wingbeat each change the mean lift by < 1 %. This isolates the wake management
+    (decay, amalgamation cap, threshold) from the leading-edge shedding."""
+    cl = {}
+    for every in (10, 5, 2):
+        cl[every], _ = robofly_mean_cl(16, every, "delayed", "none", drop)
+    first, second = cl[5] / cl[10] - 1.0, cl[2] / cl[5] - 1.0
+    worst = max(abs(first), abs(second))
+    label = "default drop" if drop is None else f"drop {drop:g}"
+    return _result("robofly.time_step_convergence_vortex_attached" + ("" if drop is None else f"_drop_{drop:g}"),
+                   f"vortex tier, trailing-edge shedding only ({label}): max |mean C_L change| over 100 -> 200 -> "
+                   "500 steps/wb", worst, 0.0, 0.01, "-", worst < 0.01,
+                   "wake management step consistency (issue 4 convergence)", "m < tol",
+                   detail=f"mean C_L {cl[10]:.4f} / {cl[5]:.4f} / {cl[2]:.4f}; changes {first:+.4f}, {second:+.4f}")
 
 
 def vortex_qs_hover_lift_ratio() -> CheckResult:
@@ -1052,6 +1074,10 @@ register("robofly.time_step_convergence_vortex", "robofly", vortex_time_step_con
 for _c in ("advanced", "delayed"):
     register(f"robofly.time_step_convergence_vortex_{_c}", "robofly", partial(vortex_time_step_convergence, _c),
              quick=False)
+register("robofly.time_step_convergence_vortex_attached", "robofly", vortex_time_step_convergence_attached,
+         quick=False)
+register("robofly.time_step_convergence_vortex_attached_drop_0", "robofly",
+         partial(vortex_time_step_convergence_attached, 0.0), quick=False)
 register("robofly.fmav_tier_lift_ratio", "robofly", vortex_qs_hover_lift_ratio, quick=False)
 register("trim.fmav_weight_support", "trim", partial(_trim_check, 0))
 register("trim.fmav_pitch_moment", "trim", partial(_trim_check, 1))
