@@ -199,6 +199,13 @@ def test_time_step_convergence_of_the_mean_lift(robofly_base_cl):
     assert r.passed, r
 
 
+def test_time_step_convergence_of_the_default_fmav_hover():
+    """The default vehicle clamped at its nominal wingbeat: 100 -> 200 section steps per wingbeat changes
+    the mean lift over ten wingbeats by < 2 % (measured +0.45 %)."""
+    r = checks.vortex_time_step_convergence_fmav()
+    assert r.passed, r
+
+
 @pytest.mark.xfail(strict=True, reason="issue 4 open: with advanced and delayed rotation 100 -> 200 section steps "
                                        "per wingbeat moves the 10-wingbeat mean lift by +4.1 % and -6.3 % (20 "
                                        "wingbeats: +3.9 %, -6.7 %; the same with the former 0.05 c core), the bar is "

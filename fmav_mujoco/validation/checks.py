@@ -959,6 +959,31 @@ def vortex_qs_hover_lift_ratio() -> CheckResult:
                    "lo < m < hi", detail=f"mean lift vortex {lifts[0]:.4g} N, quasi-steady {lifts[1]:.4g} N")
 
 
+def vortex_time_step_convergence_fmav() -> CheckResult:
+    """The default FMAV clamped at its nominal wingbeat (200 physics steps per wingbeat), vortex tier:
+    100 -> 200 section steps per wingbeat (sections every 2nd / every physics step) changes the mean
+    lift over wingbeats 3-12 by < 2 %."""
+    from ..aero.vortex_strips import VortexAero
+    from ..sim import Simulator
+
+    lift = {}
+    for every in (2, 1):
+        sim = Simulator("fmav", aero=VortexAero(update_every=every), clamp_body=True)
+        spw = sim.steps_per_wingbeat
+        sim.step(2 * spw)
+        fz = np.zeros(10 * spw)
+        for k in range(fz.size):
+            sim.step()
+            fz[k] = sim.loads.wing_array[:, 2].sum()
+        lift[sim.aero.steps_per_wingbeat] = fz.mean()
+    (s0, l0), (s1, l1) = sorted(lift.items())
+    change = abs(l1 / l0 - 1.0)
+    return _result("robofly.time_step_convergence_vortex_fmav", "clamped FMAV, vortex tier: |mean lift(200 "
+                   "steps/wb) / lift(100) - 1|", change, 0.0, 0.02, "-", change < 0.02 and (s0, s1) == (100.0, 200.0),
+                   "issue 4 acceptance (convergence)", "m < tol",
+                   detail=f"mean lift {s0:g} steps/wb {l0:.5g} N, {s1:g} steps/wb {l1:.5g} N")
+
+
 # ============================================================================ weight support
 @lru_cache(maxsize=None)
 def fmav_trim():
@@ -1078,6 +1103,7 @@ register("robofly.time_step_convergence_vortex_attached", "robofly", vortex_time
          quick=False)
 register("robofly.time_step_convergence_vortex_attached_drop_0", "robofly",
          partial(vortex_time_step_convergence_attached, 0.0), quick=False)
+register("robofly.time_step_convergence_vortex_fmav", "robofly", vortex_time_step_convergence_fmav, quick=False)
 register("robofly.fmav_tier_lift_ratio", "robofly", vortex_qs_hover_lift_ratio, quick=False)
 register("trim.fmav_weight_support", "trim", partial(_trim_check, 0))
 register("trim.fmav_pitch_moment", "trim", partial(_trim_check, 1))
