@@ -938,21 +938,25 @@ def vortex_time_step_convergence_attached(drop: float | None = None) -> CheckRes
                    detail=f"mean C_L {cl[10]:.4f} / {cl[5]:.4f} / {cl[2]:.4f}; changes {first:+.4f}, {second:+.4f}")
 
 
+def _clamped_fmav_lift(aero, skip: int, wingbeats: int):
+    """(mean world-vertical aerodynamic force of both wings over ``wingbeats`` wingbeats after ``skip``,
+    N; the simulator) of the default FMAV clamped at its nominal wingbeat with tier ``aero``."""
+    from ..sim import Simulator
+
+    sim = Simulator("fmav", aero=aero, clamp_body=True)
+    spw = sim.steps_per_wingbeat
+    sim.step(skip * spw)
+    fz = np.zeros(wingbeats * spw)
+    for k in range(fz.size):
+        sim.step()
+        fz[k] = sim.loads.wing_array[:, 2].sum()
+    return float(fz.mean()), sim
+
+
 def vortex_qs_hover_lift_ratio() -> CheckResult:
     """The default FMAV clamped at its nominal wingbeat: the vortex tier's mean lift over the
     quasi-steady tier's (second wingbeat) lies in (0.5, 2): same sign and order of magnitude."""
-    from ..sim import Simulator
-
-    lifts = []
-    for tier in ("vortex", "quasi_steady"):
-        sim = Simulator("fmav", aero=tier, clamp_body=True)
-        spw = sim.steps_per_wingbeat
-        sim.step(spw)
-        fz = np.zeros(spw)
-        for k in range(spw):
-            sim.step()
-            fz[k] = sim.loads.wing_array[:, 2].sum()
-        lifts.append(fz.mean())
+    lifts = [_clamped_fmav_lift(tier, 1, 1)[0] for tier in ("vortex", "quasi_steady")]
     ratio = lifts[0] / lifts[1]
     return _result("robofly.fmav_tier_lift_ratio", "clamped FMAV: mean lift vortex / quasi-steady tier", ratio,
                    (0.5, 2.0), None, "-", 0.5 < ratio < 2.0, "issue 4 acceptance (sign and order of magnitude)",
@@ -964,18 +968,11 @@ def vortex_time_step_convergence_fmav() -> CheckResult:
     100 -> 200 section steps per wingbeat (sections every 2nd / every physics step) changes the mean
     lift over wingbeats 3-12 by < 2 %."""
     from ..aero.vortex_strips import VortexAero
-    from ..sim import Simulator
 
     lift = {}
     for every in (2, 1):
-        sim = Simulator("fmav", aero=VortexAero(update_every=every), clamp_body=True)
-        spw = sim.steps_per_wingbeat
-        sim.step(2 * spw)
-        fz = np.zeros(10 * spw)
-        for k in range(fz.size):
-            sim.step()
-            fz[k] = sim.loads.wing_array[:, 2].sum()
-        lift[sim.aero.steps_per_wingbeat] = fz.mean()
+        mean, sim = _clamped_fmav_lift(VortexAero(update_every=every), 2, 10)
+        lift[sim.aero.steps_per_wingbeat] = mean
     (s0, l0), (s1, l1) = sorted(lift.items())
     change = abs(l1 / l0 - 1.0)
     return _result("robofly.time_step_convergence_vortex_fmav", "clamped FMAV, vortex tier: |mean lift(200 "
