@@ -156,7 +156,9 @@ class VortexSection:
             inflates that vortex in proportion to the step (radius 0.052, 0.032, 0.018 c at dt 0.01,
             0.0025, 0.000625), which made 0.025 look converged with "euler": 1.82, 1.79, 1.78, 1.74
             U^2 at dt 0.01, 0.005, 0.0025, 0.00125 c/U, then 1.48 at 0.000625. With 0.0125 "rk2"
-            gives 1.85, 1.85, 1.86, 1.85 U^2 over the first four, without corrections. The step
+            gives 1.85, 1.85, 1.86, 1.85 U^2 over the first four, without corrections; resolved like
+            this, the 45-deg street after the first vortex leaves (~3 chords) is chaotic (rk2, dt
+            0.005 c/U: single- and double-precision pair sums differ by 9 % RMS over 8 chords). The step
             converges only once u_ref dt is well below the core; coarser steps (the 2-D hover and
             wake-management checks run at about two cores per step) stay stable but are not
             converged in the step.
