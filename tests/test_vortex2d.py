@@ -132,6 +132,20 @@ def test_bad_amalgamation_arguments(merge, name):
         VortexSection(1.0, 0.01, merge=merge)
 
 
+def test_hover_wake_ensemble_reproduces_its_member_runs():
+    """The ensemble tool behind the 20-cycle merging question (two short pairs, 3 cycles): its first
+    pair is the plain managed / unmanaged run, the second has its rotation phase moved by 1e-9 rad, and
+    the change and standard error follow from the members."""
+    e = checks.hover_wake_ensemble("advanced", 2, cycles=3)
+    assert e["diverged"] == [] and e["managed"].size == 2
+    _, cl_m, _, _, _ = checks._hover_wake_run("advanced", True, 3)
+    _, cl_f, _, _, _ = checks._hover_wake_run("advanced", False, 3)
+    assert e["managed"][0] == pytest.approx(cl_m[150:].mean(), rel=1e-12)
+    assert e["unmanaged"][0] == pytest.approx(cl_f[150:].mean(), rel=1e-12)
+    assert e["change"] == pytest.approx(e["managed"].mean() / e["unmanaged"].mean() - 1.0)
+    assert 0.0 <= e["standard_error"] < 1.0
+
+
 @pytest.mark.xfail(strict=True, reason="issue 3 open: 0.01 -> 0.005 c/U changes the 45 deg lift history by 3.3 % "
                                        "RMS over 8 chords (2.7 % over 0.5-3 chords; 0.005 -> 0.0025: 2.7 %, 1.75 %), "
                                        "the bar is 2 %. A 1 % change of the step alone moves it 0.5-0.9 %; forward "

@@ -283,13 +283,14 @@ def section_rotational_limit() -> CheckResult:
                    "quasi-steady rotational circulation pi (3/4 - x0) rho U Omega c^2", "|m/r - 1| <= tol")
 
 
-def _wang_hover(timing: str, steps_per_cycle: int):
-    """(A0 m, U_max m/s, dt s, motion) of the Wang, Birch & Dickinson 2004 2-D hover at 1 Hz."""
+def _wang_hover(timing: str, steps_per_cycle: int, phase_offset: float = 0.0):
+    """(A0 m, U_max m/s, dt s, motion) of the Wang, Birch & Dickinson 2004 2-D hover at 1 Hz, the
+    rotation phase moved by phase_offset (rad)."""
     from ..aero.vortex2d import hover_2d
 
     f = 1.0
     a0 = ref.WANG_HOVER_A0_OVER_C * C
-    mot = hover_2d(a0, f, ref.WANG_HOVER_PHASES[timing], C, beta_deg=ref.WANG_HOVER_PITCH_DEG)
+    mot = hover_2d(a0, f, ref.WANG_HOVER_PHASES[timing] + phase_offset, C, beta_deg=ref.WANG_HOVER_PITCH_DEG)
     return a0, math.pi * f * a0, 1.0 / (f * steps_per_cycle), mot
 
 
@@ -370,15 +371,15 @@ HOVER_WAKE_MERGE = dict(limit=300, hard=600, near=1.0, gamma_max=1.0)
 HOVER_WAKE_CYCLES = 20
 
 
-@lru_cache(maxsize=None)
-def _hover_wake_run(timing: str, managed: bool, cycles: int = HOVER_WAKE_CYCLES, steps_per_cycle: int = 150):
+def _hover_wake_compute(timing: str, managed: bool, cycles: int = HOVER_WAKE_CYCLES, steps_per_cycle: int = 150,
+                        phase_offset: float = 0.0):
     """(section, C_L, drag coefficient, vortex counts, wall time s) of the 2-D hover, on U_max; drag is the
-    force opposing the stroke, -F_X sign(X_dot), at the mid-step times. Cached."""
+    force opposing the stroke, -F_X sign(X_dot), at the mid-step times."""
     import time
 
     from ..aero.vortex2d import Amalgamation, VortexSection
 
-    a0, u_max, dt, mot = _wang_hover(timing, steps_per_cycle)
+    a0, u_max, dt, mot = _wang_hover(timing, steps_per_cycle, phase_offset)
     merge = Amalgamation(sweep=(-0.5 * a0, 0.0, 0.5 * a0, 0.0), **HOVER_WAKE_MERGE) if managed else None
     sec = VortexSection(C, dt, rho=RHO, lev="kutta", u_ref=u_max, merge=merge)
     t0 = time.perf_counter()
@@ -387,6 +388,9 @@ def _hover_wake_run(timing: str, managed: bool, cycles: int = HOVER_WAKE_CYCLES,
     q = 0.5 * RHO * u_max**2 * C
     x_dot = -np.sin(2.0 * math.pi * h.t_force)  # _wang_hover flaps at 1 Hz
     return sec, h.force.imag / q, -h.force.real * np.sign(x_dot) / q, h.n_vortices, wall
+
+
+_hover_wake_run = lru_cache(maxsize=None)(_hover_wake_compute)  # the checks' runs, cached
 
 
 def section_hover_wake_management(timing: str) -> CheckResult:
@@ -413,6 +417,38 @@ def section_hover_wake_management(timing: str) -> CheckResult:
                           f"{drag:+.4f}; max |C_L| managed {peak_m:.2f}, unmanaged {peak_f:.2f}; vortices managed max "
                           f"{n_m.max()}, unmanaged {n_f[-1]}; vortices removed {sec_m.st[vk.S_MERGED]:.0f}; wall time "
                           f"{wall_m:.1f} s managed, {wall_f:.1f} s unmanaged", cl=cl_m, cl_free=cl_f)
+
+
+def hover_wake_ensemble(timing: str, n_pairs: int, cycles: int = HOVER_WAKE_CYCLES, steps_per_cycle: int = 150,
+                        progress: Callable[[str], None] | None = None) -> dict:
+    """Managed against unmanaged 2-D hover wake (the setup of :func:`section_hover_wake_management`) as
+    an ensemble: run k = 0 .. n_pairs - 1 has its rotation phase moved by k * 1e-9 rad (the flow is
+    chaotic, so a single pair of runs cannot resolve a few per cent). Returns the complete pairs' mean
+    C_L over cycles 2-``cycles`` (arrays ``managed``, ``unmanaged``), their maximum |C_L|, the change of
+    the ensemble mean and its standard error, and the phases k whose managed or unmanaged run diverged.
+    Measured (advanced, 20 cycles, 15 complete pairs of 17): change -0.03 % +- 2.2 %; about 3 min a
+    pair here. Not registered: a decisive ensemble (standard error <= 1 %) needs ~70 pairs."""
+    from ..sim import SimulationDiverged
+
+    means, peaks, diverged = [], [], []
+    for k in range(int(n_pairs)):
+        pair = []
+        try:
+            for managed in (True, False):
+                cl = _hover_wake_compute(timing, managed, cycles, steps_per_cycle, k * 1e-9)[1][steps_per_cycle:]
+                pair.append((cl.mean(), np.abs(cl).max()))
+        except SimulationDiverged:
+            diverged.append(k)
+            continue
+        means.append((pair[0][0], pair[1][0]))
+        peaks.append((pair[0][1], pair[1][1]))
+        if progress is not None:
+            progress(f"pair {k + 1}/{n_pairs}: mean C_L managed {pair[0][0]:.4f}, unmanaged {pair[1][0]:.4f}")
+    m, u = (np.array([x[i] for x in means]) for i in (0, 1))
+    n = m.size
+    se = float(np.sqrt(m.var(ddof=1) / n + u.var(ddof=1) / n) / u.mean()) if n > 1 else math.inf
+    return {"managed": m, "unmanaged": u, "peaks": np.array(peaks), "change": float(m.mean() / u.mean() - 1.0)
+            if n else math.nan, "standard_error": se, "diverged": diverged}
 
 
 def section_time_step_convergence_45() -> CheckResult:
