@@ -422,8 +422,7 @@ class VortexAero:
         core: vortex core radius, fraction of the local chord; None: the 2-D section's default for the
             scheme (0.025 with "euler": the Robofly symmetric-rotation mean lift changes by +1.2 % /
             +7.7 % from 99 to 198 / 331 section steps per wingbeat, 10-wingbeat means; with 0.05 by
-            +2.2 % / +9.2 %; 0.0125 with "rk2"); eps_z, guard,
-            capture, scheme: as
+            +2.2 % / +9.2 %; 0.0125 with "rk2"); eps_z, guard, capture, scheme: as
             :class:`~fmav_mujoco.aero.vortex2d.VortexSection`. precision: of the sections' pair sums,
             "single" (default: the speed target) or "double" (see ``VortexSection``).
         substep_tol: chord lengths an edge may travel per section sub-step; max_substeps: cap.
@@ -478,8 +477,8 @@ class VortexAero:
         #: per-section cap of the amalgamation (set from the step at ``reset``)
         self.max_vortices = self._fixed_cap
         self.decay_wingbeats = float(decay_wingbeats)
-        cap = max(self._fixed_cap or 16, self._merge_start or 0)
-        self.merge = Amalgamation(limit=self._merge_start or cap, hard=cap, v0=merge_v0, near=near_field)
+        #: the sections' amalgamation (its cap follows the step: set at ``reset``)
+        self.merge: Amalgamation | None = None
         self.min_steps_per_wingbeat = int(min_steps_per_wingbeat)
         self._update_every = None if update_every is None else int(update_every)
         if not (math.isfinite(shed_limit) and shed_limit >= 0):
@@ -488,8 +487,7 @@ class VortexAero:
         self.coupling = coupling
         self._nc_mode = COUPLING[coupling]
         # validate the section options once, with the section's own messages
-        VortexSection(1.0, 1.0, u_ref=1.0, merge=self.merge, capacity=1, decay_time=self.decay_wingbeats,
-                      **self.options)
+        VortexSection(1.0, 1.0, u_ref=1.0, capacity=1, decay_time=self.decay_wingbeats, **self.options)
 
     # ------------------------------------------------------------------------------------------
     def bind(self, sim) -> None:
