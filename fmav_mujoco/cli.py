@@ -1,4 +1,5 @@
-"""Command line: ``fmav demo`` (trim and hover the default FMAV), ``fmav trim``, ``fmav validate section|beam``."""
+"""Command line: ``fmav demo`` (trim and hover the default FMAV), ``fmav trim``, ``fmav validate ...``,
+``fmav experiment``, ``fmav run``, ``fmav sweep``, ``fmav fly``."""
 
 from __future__ import annotations
 
@@ -145,8 +146,24 @@ def cmd_validate(args: argparse.Namespace) -> int:
             _print(f"  {tier} mean C_L by advance: {pairs}")
         _print(f"wrote {path}")
         return 0
+    if args.suite == "hover-wake-ensemble":
+        from .validation.hover_wake_ensemble import run_ensemble
+
+        s, paths = run_ensemble(args.out_dir, timing=args.timing, n_pairs=args.pairs, cycles=args.cycles,
+                                workers=args.workers, progress=_print)
+        _print(_table([("complete pairs", f"{s.pairs} (diverged: {s.diverged or 'none'})"),
+                       ("mean C_L managed / unmanaged", f"{s.managed.mean():.4f} / {s.unmanaged.mean():.4f}"
+                        if s.pairs else "-"),
+                       ("lift change of the ensemble mean", f"{100 * s.change:+.2f} % +- {100 * s.standard_error:.2f} %"
+                        " (1 SE)"),
+                       ("drag change of the ensemble mean", f"{100 * s.drag_change:+.2f} % +- "
+                        f"{100 * s.drag_standard_error:.2f} % (1 SE)"),
+                       ("managed peak |C_L| above unmanaged", f"{s.peak_managed_above} of {s.pairs} pairs"),
+                       ("verdict (95 % interval vs the 3 % bar)", s.verdict)]))
+        _print("wrote " + ", ".join(str(p) for p in paths))
+        return 1 if (args.strict and s.verdict != "pass") else 0
     raise ValueError(f"unknown validation suite {args.suite!r}; available: all, section, beam, robofly, "
-                     "sweep-rotation")
+                     "sweep-rotation, hover-wake-ensemble")
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -246,14 +263,22 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--record", default=None, metavar="PATH", help="record two clamped wingbeats at the trim (.rrd)")
     t.set_defaults(func=cmd_trim)
     v = sub.add_parser("validate", help="validation cases against their references, as PNG figures")
-    v.add_argument("suite", choices=["all", "section", "beam", "robofly", "sweep-rotation"],
+    v.add_argument("suite", choices=["all", "section", "beam", "robofly", "sweep-rotation", "hover-wake-ensemble"],
                    help="all: every check and figure as one report (validation_report.md/.html/.json); section: "
                         "the 2-D point-vortex model; beam: the lumped wing beam; robofly: both aero "
                         "tiers on the Robofly (C_L, C_D vs cycle, translating wing, table); sweep-rotation: mean "
-                        "lift vs rotation timing")
+                        "lift vs rotation timing; hover-wake-ensemble: merged vs unmanaged 20-cycle 2-D hover wake "
+                        "over an ensemble of rotation phases (hours; resumable)")
     v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .; created by 'all')")
     v.add_argument("--quick", action="store_true", help="all: the cheap checks and figures only (seconds)")
-    v.add_argument("--strict", action="store_true", help="all: exit with status 1 if any check fails")
+    v.add_argument("--strict", action="store_true", help="all: exit with status 1 if any check fails; "
+                   "hover-wake-ensemble: unless the verdict is pass")
+    v.add_argument("--pairs", type=int, default=70, help="hover-wake-ensemble: members (default 70, ~3 min of one "
+                   "core each)")
+    v.add_argument("--workers", type=int, default=1, help="hover-wake-ensemble: worker processes (default 1)")
+    v.add_argument("--timing", default="advanced", choices=["advanced", "symmetric", "delayed"],
+                   help="hover-wake-ensemble: rotation timing (default advanced)")
+    v.add_argument("--cycles", type=int, default=20, help="hover-wake-ensemble: cycles per run (default 20)")
     v.set_defaults(func=cmd_validate)
     x = sub.add_parser("experiment", help="scripted experiments")
     x.add_argument("name", choices=["inertia-vs-aero"], help="inertia-vs-aero: the seed's Figure 6")

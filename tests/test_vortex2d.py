@@ -66,6 +66,15 @@ def test_dickinson_goetz_delayed_stall_at_45_deg():
     assert np.abs(ft[x > 0.5]).mean() < 0.2 * np.abs(fn[x > 0.5]).mean()
 
 
+@pytest.mark.xfail(strict=True, reason="issue 3 open: resolved (RK2, dt 0.005 c/U, early lift converged in the "
+                                       "step) the ratio is 1.17, below the band [1.3, 2.0]: the inviscid section's "
+                                       "lift drops less after the first LEV leaves than in the experiment; the default "
+                                       "check's 1.69 comes from forward Euler's numerical diffusion at dt 0.02")
+def test_dickinson_goetz_at_a_resolved_step():
+    r = checks.section_dickinson_goetz_resolved()
+    assert r.passed, r
+
+
 @pytest.mark.parametrize("alpha", checks.SECTION_NO_DELAY_ANGLES)
 def test_no_lev_and_no_lift_delay_below_the_stall_angle(alpha):
     r = checks.section_no_delay_below_stall(alpha)  # no LEV, early lift below late lift
@@ -110,7 +119,9 @@ def test_wake_management_at_45_deg_over_100_chords():
                                        "stroke path with merged vortices capped at u_ref c: 600 vortices (unmanaged "
                                        "8737), drag -2.8 %, max |C_L| 4.3 (unmanaged 5.05), but mean lift +5.4 %, the "
                                        "bar is 3 %; the unmanaged mean itself moves by +7.0 % under a 1e-9 rad phase "
-                                       "change (chaotic flow), so one pair of runs cannot resolve 3 %")
+                                       "change (chaotic flow), so one pair of runs cannot resolve 3 %; over 54 pairs "
+                                       "(fmav validate hover-wake-ensemble) the mean lift changes -1.8 % +- 1.5 % "
+                                       "(1 SE): undecided")
 @pytest.mark.parametrize("timing", ["advanced"])
 def test_wake_management_over_20_hover_cycles(timing):
     """2-D hover, 20 cycles: merging beyond a chord from the stroke path with merged vortices capped at
@@ -130,20 +141,6 @@ def test_wake_management_over_20_hover_cycles(timing):
 def test_bad_amalgamation_arguments(merge, name):
     with pytest.raises(ValueError, match=name):
         VortexSection(1.0, 0.01, merge=merge)
-
-
-def test_hover_wake_ensemble_reproduces_its_member_runs():
-    """The ensemble tool behind the 20-cycle merging question (two short pairs, 3 cycles): its first
-    pair is the plain managed / unmanaged run, the second has its rotation phase moved by 1e-9 rad, and
-    the change and standard error follow from the members."""
-    e = checks.hover_wake_ensemble("advanced", 2, cycles=3)
-    assert e["diverged"] == [] and e["managed"].size == 2
-    _, cl_m, _, _, _ = checks._hover_wake_run("advanced", True, 3)
-    _, cl_f, _, _, _ = checks._hover_wake_run("advanced", False, 3)
-    assert e["managed"][0] == pytest.approx(cl_m[150:].mean(), rel=1e-12)
-    assert e["unmanaged"][0] == pytest.approx(cl_f[150:].mean(), rel=1e-12)
-    assert e["change"] == pytest.approx(e["managed"].mean() / e["unmanaged"].mean() - 1.0)
-    assert 0.0 <= e["standard_error"] < 1.0
 
 
 @pytest.mark.xfail(strict=True, reason="issue 3 open: 0.01 -> 0.005 c/U changes the 45 deg lift history by 3.3 % "

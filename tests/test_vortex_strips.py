@@ -206,6 +206,18 @@ def test_time_step_convergence_of_the_default_fmav_hover():
     assert r.passed, r
 
 
+@pytest.mark.xfail(strict=True, reason="issue 4 open: 200 -> 400 section steps per wingbeat moves the default "
+                                       "FMAV's mean lift by +12.7 % (0.05308 -> 0.05982 N; the MuJoCo step alone: "
+                                       "-0.18 %). The wake threshold `drop` removes more of the wake at finer steps: "
+                                       "scaled with the step it gives +1.0 % / +2.3 % (100 -> 200 -> 400) but moves "
+                                       "the Robofly symmetric case +3.1 %; with drop 0, -0.9 % / +3.9 % and 1 / 7 / "
+                                       "19 section restarts; drop 0 with merged vortices capped at u_ref c, -0.7 % / "
+                                       "+3.4 %: the rest is the leading-edge shedding, as on the Robofly")
+def test_time_step_convergence_of_the_default_fmav_hover_at_finer_steps():
+    r = checks.vortex_time_step_convergence_fmav_fine()
+    assert r.passed, r
+
+
 @pytest.mark.xfail(strict=True, reason="issue 4 open: with advanced and delayed rotation 100 -> 200 section steps "
                                        "per wingbeat moves the 10-wingbeat mean lift by +4.1 % and -6.3 % (20 "
                                        "wingbeats: +3.9 %, -6.7 %; the same with the former 0.05 c core), the bar is "

@@ -416,9 +416,13 @@ class VortexAero:
             is not step-consistent (every vortex carries circulation ~ the step, so finer steps remove
             more of the wake, young vortices included): with trailing-edge shedding only the Robofly
             mean lift moves -2.7 % / -7.8 % from 100 to 200 / 500 section steps per wingbeat, against
-            -0.5 % / -0.9 % with drop = 0. It stays on because it also keeps the hovering strips'
-            amalgamation from building strong vortices: with drop = 0 the 2 s free flight restarted
-            sections 14 times (5 in one section), against once with it.
+            -0.5 % / -0.9 % with drop = 0; the clamped FMAV's moves +0.45 % from 100 to 200 and +12.7 %
+            from 200 to 400. A threshold scaled with the step is no cure: FMAV +1.0 % / +2.3 %, Robofly 100 ->
+            200 symmetric +3.1 % (fixed: +1.2 %), advanced +5.2 % (+4.1 %), delayed -2.0 % (-6.3 %). It
+            stays on because it also keeps the hovering strips' amalgamation from building strong
+            vortices: with drop = 0 the 2 s free flight restarted sections 14 times (5 in one
+            section), against once with it, and the clamped FMAV 1 / 7 / 19 times at 100 / 200 / 400
+            steps per wingbeat (0 / 0 / 2 with it).
         core: vortex core radius, fraction of the local chord; None: the 2-D section's default for the
             scheme (0.025 with "euler": the Robofly symmetric-rotation mean lift changes by +1.2 % /
             +7.7 % from 99 to 198 / 331 section steps per wingbeat, 10-wingbeat means; with 0.05 by

@@ -66,7 +66,6 @@ import hashlib
 import itertools
 import json
 import math
-import multiprocessing
 import os
 import sys
 import time
@@ -77,6 +76,7 @@ from typing import Callable, TextIO
 import numpy as np
 from numba import njit
 
+from .._pool import run_spawned
 from .scenario import AERO_TIERS
 
 __all__ = ["SweepSpec", "SweepReport", "grid_points", "lhs_points", "latin_hypercube", "sweep_points", "run_point",
@@ -499,12 +499,6 @@ def _job_and_store(job: dict, path: str) -> dict:
     return result
 
 
-def _ignore_sigint() -> None:
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def _indexed_point(arg: tuple[int, dict, str]) -> tuple[int, dict]:
     i, job, path = arg
     return i, _job_and_store(job, path)
@@ -672,19 +666,10 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, workers: int = MAX_WORKERS, 
         for i, job, path in todo:
             finished(i, _job_and_store(job, str(path)))
     else:
-        # spawned workers (no forked MuJoCo / numba state) that ignore SIGINT: on Ctrl-C the parent
-        # stops them (terminate) and returns; a point is either stored whole or not at all
-        ctx = multiprocessing.get_context("spawn")
-        pool = ctx.Pool(processes=min(workers, len(todo)), initializer=_ignore_sigint)
-        try:
-            for i, result in pool.imap_unordered(_indexed_point, [(i, job, str(path)) for i, job, path in todo]):
-                finished(i, result)
-            pool.close()
-        except BaseException:
-            pool.terminate()
-            raise
-        finally:
-            pool.join()
+        # spawned workers that ignore SIGINT: on Ctrl-C the parent stops them (terminate) and
+        # returns; a point is either stored whole or not at all
+        run_spawned(_indexed_point, [(i, job, str(path)) for i, job, path in todo], workers,
+                    lambda r: finished(*r))
     report.results = [results[i] for i in range(len(jobs))]
     report.wall_time = time.perf_counter() - t0
     return report

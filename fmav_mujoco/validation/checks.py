@@ -239,13 +239,39 @@ def _impulsive_start(alpha_deg: float, lev: str, lesp_crit: float | None = None,
 
 
 def section_dickinson_goetz() -> CheckResult:
-    """Delayed stall at 45 deg (both edges shedding): C_L(0.5-1.5 chords) / C_L(4.5-5.5 chords) in [1.3, 2.0]."""
+    """Delayed stall at 45 deg (both edges shedding): C_L(0.5-1.5 chords) / C_L(4.5-5.5 chords) in [1.3, 2.0].
+
+    Forward Euler at dt 0.02 c/U; at finer steps, and with the resolved scheme, the ratio falls below
+    the band (see :func:`section_dickinson_goetz_resolved`)."""
     sec, h, x, cl = _impulsive_start(45.0, "kutta")
     ratio = cl[(x >= 0.5) & (x <= 1.5)].mean() / cl[(x >= 4.5) & (x <= 5.5)].mean()
     lo, hi = ref.DICKINSON_GOETZ_RATIO_BAND
     return _result("section.dickinson_goetz_45deg", "impulsive start at 45 deg: early / late lift", ratio, (lo, hi),
                    None, "-", lo <= ratio <= hi, "Dickinson & Goetz 1993 (~80 % more lift in the first 2 chords)",
                    "lo <= m <= hi", history=h, x=x, cl=cl)
+
+
+def section_dickinson_goetz_resolved() -> CheckResult:
+    """The Dickinson & Goetz ratio of :func:`section_dickinson_goetz` from the resolved section: Heun's
+    RK2 (core 0.0125 c) at dt 0.005 c/U, at which the early lift has converged in the step (0.5-1.5
+    chords: 2.389 / 2.401 / 2.422 / 2.446 at dt 0.02 / 0.01 / 0.005 / 0.0025). The default check runs
+    forward Euler at dt 0.02, whose orbit growth diffuses the first LEV in proportion to the step;
+    the resolved model's lift drops less after the first LEV leaves (measured ratio 1.14-1.23 over those
+    steps; Euler at dt 0.01-0.00125: 1.23-1.32)."""
+    from ..aero.vortex2d import VortexSection, impulsive_start
+
+    dt = 0.005
+    sec = VortexSection(C, dt, rho=RHO, lev="kutta", u_ref=U, scheme="rk2")
+    h = sec.run(impulsive_start(U, 45.0, C), int(round(6.0 / dt)))
+    x = U * h.t_force / C
+    cl = h.force.imag / (0.5 * RHO * U**2 * C)
+    early, late = cl[(x >= 0.5) & (x <= 1.5)].mean(), cl[(x >= 4.5) & (x <= 5.5)].mean()
+    ratio = early / late
+    lo, hi = ref.DICKINSON_GOETZ_RATIO_BAND
+    return _result("section.dickinson_goetz_45deg_resolved", "impulsive start at 45 deg, RK2 at dt 0.005 c/U: "
+                   "early / late lift", ratio, (lo, hi), None, "-", lo <= ratio <= hi,
+                   "Dickinson & Goetz 1993 (~80 % more lift in the first 2 chords)", "lo <= m <= hi",
+                   detail=f"C_L over 0.5-1.5 chords {early:.3f}, over 4.5-5.5 chords {late:.3f}", x=x, cl=cl)
 
 
 def section_no_delay_below_stall(alpha_deg: float) -> CheckResult:
@@ -422,33 +448,25 @@ def section_hover_wake_management(timing: str) -> CheckResult:
 def hover_wake_ensemble(timing: str, n_pairs: int, cycles: int = HOVER_WAKE_CYCLES, steps_per_cycle: int = 150,
                         progress: Callable[[str], None] | None = None) -> dict:
     """Managed against unmanaged 2-D hover wake (the setup of :func:`section_hover_wake_management`) as
-    an ensemble: run k = 0 .. n_pairs - 1 has its rotation phase moved by k * 1e-9 rad (the flow is
-    chaotic, so a single pair of runs cannot resolve a few per cent). Returns the complete pairs' mean
-    C_L over cycles 2-``cycles`` (arrays ``managed``, ``unmanaged``), their maximum |C_L|, the change of
-    the ensemble mean and its standard error, and the phases k whose managed or unmanaged run diverged.
-    Measured (advanced, 20 cycles, 15 complete pairs of 17): change -0.03 % +- 2.2 %; about 3 min a
-    pair here. Not registered: a decisive ensemble (standard error <= 1 %) needs ~70 pairs."""
-    from ..sim import SimulationDiverged
+    an ensemble, in this process: run k = 0 .. n_pairs - 1 has its rotation phase moved by k * 1e-9 rad
+    (the flow is chaotic, so a single pair of runs cannot resolve a few per cent). Returns the complete
+    pairs' mean C_L over cycles 2-``cycles`` (arrays ``managed``, ``unmanaged``), their maximum |C_L|
+    (``peaks``), the change of the ensemble mean and its standard error, the phases k whose managed or
+    unmanaged run diverged, and the verdict against the 3 % bar. The parallel, resumable job with a
+    figure is ``fmav validate hover-wake-ensemble`` (:mod:`.hover_wake_ensemble`)."""
+    from . import hover_wake_ensemble as hwe
 
-    means, peaks, diverged = [], [], []
+    members = []
     for k in range(int(n_pairs)):
-        pair = []
-        try:
-            for managed in (True, False):
-                cl = _hover_wake_compute(timing, managed, cycles, steps_per_cycle, k * 1e-9)[1][steps_per_cycle:]
-                pair.append((cl.mean(), np.abs(cl).max()))
-        except SimulationDiverged:
-            diverged.append(k)
-            continue
-        means.append((pair[0][0], pair[1][0]))
-        peaks.append((pair[0][1], pair[1][1]))
-        if progress is not None:
-            progress(f"pair {k + 1}/{n_pairs}: mean C_L managed {pair[0][0]:.4f}, unmanaged {pair[1][0]:.4f}")
-    m, u = (np.array([x[i] for x in means]) for i in (0, 1))
-    n = m.size
-    se = float(np.sqrt(m.var(ddof=1) / n + u.var(ddof=1) / n) / u.mean()) if n > 1 else math.inf
-    return {"managed": m, "unmanaged": u, "peaks": np.array(peaks), "change": float(m.mean() / u.mean() - 1.0)
-            if n else math.nan, "standard_error": se, "diverged": diverged}
+        rec = hwe.run_member(timing, k, cycles, steps_per_cycle)
+        members.append(rec)
+        if progress is not None and rec["managed"] and rec["unmanaged"]:
+            progress(f"pair {k + 1}/{n_pairs}: mean C_L managed {rec['managed'][0]:.4f}, "
+                     f"unmanaged {rec['unmanaged'][0]:.4f}")
+    s = hwe.summarise(members)
+    peaks = np.array([(r["managed"][1], r["unmanaged"][1]) for r in members if r["managed"] and r["unmanaged"]])
+    return {"managed": s.managed, "unmanaged": s.unmanaged, "peaks": peaks, "change": s.change,
+            "standard_error": s.standard_error, "diverged": s.diverged, "verdict": s.verdict}
 
 
 def section_time_step_convergence_45() -> CheckResult:
@@ -974,12 +992,22 @@ def vortex_time_step_convergence_attached(drop: float | None = None) -> CheckRes
                    detail=f"mean C_L {cl[10]:.4f} / {cl[5]:.4f} / {cl[2]:.4f}; changes {first:+.4f}, {second:+.4f}")
 
 
-def _clamped_fmav_lift(aero, skip: int, wingbeats: int):
+def _clamped_fmav_lift(aero, skip: int, wingbeats: int, physics_steps_per_wingbeat: int | None = None):
     """(mean world-vertical aerodynamic force of both wings over ``wingbeats`` wingbeats after ``skip``,
-    N; the simulator) of the default FMAV clamped at its nominal wingbeat with tier ``aero``."""
-    from ..sim import Simulator
+    N; the simulator) of the default FMAV clamped at its nominal wingbeat with tier ``aero``, at the
+    vehicle's own MuJoCo time step or at ``physics_steps_per_wingbeat``."""
+    import copy
+    from dataclasses import replace
 
-    sim = Simulator("fmav", aero=aero, clamp_body=True)
+    from ..sim import Simulator
+    from ..vehicles import load
+
+    vehicle = load("fmav")
+    if physics_steps_per_wingbeat is not None:
+        model = copy.copy(vehicle.model)
+        model.opt.timestep = 1.0 / (vehicle.default_kinematics.frequency * int(physics_steps_per_wingbeat))
+        vehicle = replace(vehicle, model=model)
+    sim = Simulator(vehicle, aero=aero, clamp_body=True)
     spw = sim.steps_per_wingbeat
     sim.step(skip * spw)
     fz = np.zeros(wingbeats * spw)
@@ -1015,6 +1043,25 @@ def vortex_time_step_convergence_fmav() -> CheckResult:
                    "steps/wb) / lift(100) - 1|", change, 0.0, 0.02, "-", change < 0.02 and (s0, s1) == (100.0, 200.0),
                    "issue 4 acceptance (convergence)", "m < tol",
                    detail=f"mean lift {s0:g} steps/wb {l0:.5g} N, {s1:g} steps/wb {l1:.5g} N")
+
+
+def vortex_time_step_convergence_fmav_fine() -> CheckResult:
+    """The default FMAV clamped at its nominal wingbeat, vortex tier: 200 -> 400 section steps per
+    wingbeat (MuJoCo at 400 steps per wingbeat, sections every 2nd / every step; the physics step alone
+    moves the mean lift by -0.18 %) changes the mean lift over wingbeats 3-12 by < 2 %."""
+    from ..aero.vortex_strips import VortexAero
+
+    lift = {}
+    for every in (2, 1):
+        mean, sim = _clamped_fmav_lift(VortexAero(update_every=every), 2, 10, physics_steps_per_wingbeat=400)
+        lift[sim.aero.steps_per_wingbeat] = (mean, sim.warnings().get("vortex_section_restarts", 0))
+    (s0, (l0, r0)), (s1, (l1, r1)) = sorted(lift.items())
+    change = abs(l1 / l0 - 1.0)
+    return _result("robofly.time_step_convergence_vortex_fmav_fine", "clamped FMAV, vortex tier: |mean lift(400 "
+                   "steps/wb) / lift(200) - 1|", change, 0.0, 0.02, "-", change < 0.02 and (s0, s1) == (200.0, 400.0),
+                   "issue 4 acceptance (convergence)", "m < tol",
+                   detail=f"mean lift {s0:g} steps/wb {l0:.5g} N ({r0} section restarts), {s1:g} steps/wb {l1:.5g} N "
+                          f"({r1} section restarts)")
 
 
 # ============================================================================ weight support
@@ -1085,6 +1132,7 @@ register("section.added_mass", "section", section_added_mass)
 register("section.added_inertia", "section", section_added_inertia)
 register("section.kelvin", "section", section_kelvin)
 register("section.dickinson_goetz_45deg", "section", section_dickinson_goetz)
+register("section.dickinson_goetz_45deg_resolved", "section", section_dickinson_goetz_resolved, quick=False)
 for _a in SECTION_NO_DELAY_ANGLES:
     register(f"section.no_delay_{_a:g}deg", "section", partial(section_no_delay_below_stall, _a))
 register("section.rotational_limit", "section", section_rotational_limit)
@@ -1137,6 +1185,8 @@ register("robofly.time_step_convergence_vortex_attached", "robofly", vortex_time
 register("robofly.time_step_convergence_vortex_attached_drop_0", "robofly",
          partial(vortex_time_step_convergence_attached, 0.0), quick=False)
 register("robofly.time_step_convergence_vortex_fmav", "robofly", vortex_time_step_convergence_fmav, quick=False)
+register("robofly.time_step_convergence_vortex_fmav_fine", "robofly", vortex_time_step_convergence_fmav_fine,
+         quick=False)
 register("robofly.fmav_tier_lift_ratio", "robofly", vortex_qs_hover_lift_ratio, quick=False)
 register("trim.fmav_weight_support", "trim", partial(_trim_check, 0))
 register("trim.fmav_pitch_moment", "trim", partial(_trim_check, 1))

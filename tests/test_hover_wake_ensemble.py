@@ -1,0 +1,131 @@
+"""The ensemble job behind the 20-cycle hover wake-management question (issue 3): statistics, verdict,
+resumption, parallel members, CLI."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from fmav_mujoco import cli
+from fmav_mujoco.validation import checks
+from fmav_mujoco.validation import hover_wake_ensemble as hwe
+
+
+def _member(k, managed, unmanaged, peak_m=5.0, peak_u=6.0, cd_m=1.0, cd_u=1.0):
+    return {"k": k, "managed": None if managed is None else [managed, peak_m, cd_m, 400],
+            "unmanaged": None if unmanaged is None else [unmanaged, peak_u, cd_u, 6000], "wall_s": 1.0}
+
+
+@pytest.mark.parametrize("change, se, expected", [
+    (0.0, 0.01, "pass"),          # interval +-1.96 % inside +-3 %
+    (0.01, 0.0095, "pass"),       # 1 +- 1.86 %
+    (0.02, 0.01, "undecided"),    # 0.04 % .. 3.96 %
+    (0.0, 0.02, "undecided"),     # the standard error alone is too large to decide
+    (0.05, 0.005, "fail"),        # 4.02 % .. 5.98 %
+    (-0.06, 0.01, "fail"),
+    (math.nan, 0.01, "undecided"),
+    (0.0, math.inf, "undecided"),
+])
+def test_verdict_compares_the_95_percent_interval_with_the_bar(change, se, expected):
+    assert hwe.verdict(change, se) == expected
+
+
+def test_summary_statistics_follow_from_the_members():
+    rng = np.random.default_rng(7)
+    m = 0.73 + 0.04 * rng.standard_normal(30)
+    u = 0.73 + 0.05 * rng.standard_normal(30)
+    members = [_member(k, a, b, peak_m=7.0 if k % 3 == 0 else 5.0) for k, (a, b) in enumerate(zip(m, u))]
+    members += [_member(30, None, 0.7), _member(31, 0.7, None)]  # diverged runs are left out
+    s = hwe.summarise(members[::-1])  # order does not matter
+    assert s.pairs == 30 and s.diverged == [30, 31]
+    np.testing.assert_array_equal(s.managed, m)
+    assert s.change == pytest.approx(m.mean() / u.mean() - 1.0, rel=1e-12)
+    # delta method for a ratio of independent means
+    r = m.mean() / u.mean()
+    se = r * math.sqrt(m.var(ddof=1) / (30 * m.mean() ** 2) + u.var(ddof=1) / (30 * u.mean() ** 2))
+    assert s.standard_error == pytest.approx(se, rel=1e-12)
+    assert s.peak_managed_above == 10
+    assert s.drag_change == pytest.approx(0.0, abs=1e-15) and s.drag_standard_error == 0.0
+    assert s.verdict == hwe.verdict(s.change, s.standard_error)
+
+
+def test_a_drag_change_fails_the_verdict_even_if_lift_passes():
+    members = [_member(k, 0.73 + 0.001 * (k % 3), 0.73 + 0.001 * (k % 2), cd_m=1.2 + 0.001 * k, cd_u=1.0 + 0.001 * k)
+               for k in range(20)]
+    s = hwe.summarise(members)
+    assert hwe.verdict(s.change, s.standard_error) == "pass"
+    assert s.drag_change == pytest.approx(0.2, rel=0.02) and s.verdict == "fail"
+
+
+def test_running_change_ends_at_the_summary():
+    members = [_member(k, 0.7 + 0.01 * k, 0.72) for k in range(6)]
+    n, ch, se = hwe.running_change(members)
+    s = hwe.summarise(members)
+    assert n.tolist() == [2, 3, 4, 5, 6]
+    assert ch[-1] == pytest.approx(s.change) and se[-1] == pytest.approx(s.standard_error)
+    assert ch[0] == pytest.approx(0.705 / 0.72 - 1.0)
+
+
+def test_the_ensemble_resumes_and_its_first_member_is_the_plain_pair(tmp_path):
+    """Two 3-cycle members, the second in a resumed call: member 0 is the plain managed / unmanaged
+    run of the check, member 1 has its rotation phase moved by 1e-9 rad; a torn line from an
+    interrupted write is ignored."""
+    said = []
+    s1, (path, fig) = hwe.run_ensemble(tmp_path, n_pairs=2, cycles=3, progress=said.append)
+    assert s1.pairs == 2 and fig.exists() and fig.stat().st_size > 10_000
+    with path.open("a") as f:
+        f.write('{"k": 7, "managed": [0.1')  # torn
+    said.clear()
+    s2, _ = hwe.run_ensemble(tmp_path, n_pairs=3, cycles=3, progress=said.append)
+    assert "2 members stored" in said[0] and "1 to run" in said[0]
+    recs = hwe.load_members(path)
+    assert sorted(r["k"] for r in recs) == [0, 1, 2] and s2.pairs == 3
+    _, cl_m, _, _, _ = checks._hover_wake_run("advanced", True, 3)
+    _, cl_f, _, _, _ = checks._hover_wake_run("advanced", False, 3)
+    first = next(r for r in recs if r["k"] == 0)
+    assert first["managed"][0] == pytest.approx(cl_m[150:].mean(), rel=1e-12)
+    assert first["unmanaged"][0] == pytest.approx(cl_f[150:].mean(), rel=1e-12)
+    assert first["managed"][1] == pytest.approx(np.abs(cl_m[150:]).max(), rel=1e-12)
+    second = next(r for r in recs if r["k"] == 1)
+    assert second["unmanaged"][0] != first["unmanaged"][0]
+    # the in-process check function gives the same members
+    e = checks.hover_wake_ensemble("advanced", 2, cycles=3)
+    assert e["managed"].tolist() == [first["managed"][0], second["managed"][0]]
+    assert e["change"] == pytest.approx(e["managed"].mean() / e["unmanaged"].mean() - 1.0)
+    assert 0.0 <= e["standard_error"] < 1.0
+
+
+def test_worker_processes_give_the_same_members_as_one_process(tmp_path):
+    """Spawned single-threaded workers reproduce the in-process members to the last bit (short,
+    coarse runs: 2 cycles of 40 steps)."""
+    s, (path, _) = hwe.run_ensemble(tmp_path, n_pairs=2, cycles=2, steps_per_cycle=40, workers=2)
+    pooled = {r["k"]: r for r in hwe.load_members(path)}
+    for k in (0, 1):
+        here = hwe.run_member("advanced", k, 2, 40)
+        assert pooled[k]["managed"] == here["managed"] and pooled[k]["unmanaged"] == here["unmanaged"]
+
+
+def test_cli_job_prints_the_verdict(tmp_path, capsys):
+    rc = cli.main(["validate", "hover-wake-ensemble", "--pairs", "2", "--cycles", "2", "--out-dir", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert rc == 0 and "verdict" in out and "lift change of the ensemble mean" in out
+    members = hwe.load_members(hwe.member_path(tmp_path, "advanced", 2, 150))
+    assert len(members) == 2
+    expected = 0 if hwe.summarise(members).verdict == "pass" else 1
+    assert f"verdict (95 % interval vs the 3 % bar)  {hwe.summarise(members).verdict}" in out
+    assert cli.main(["validate", "hover-wake-ensemble", "--pairs", "2", "--cycles", "2", "--out-dir", str(tmp_path),
+                     "--strict"]) == expected  # resumed: nothing to run
+
+
+@pytest.mark.parametrize("kwargs", [{"timing": "early"}, {"n_pairs": 1}, {"cycles": 1}, {"workers": 0},
+                                    {"steps_per_cycle": 4}, {"n_pairs": 2.5}])
+def test_bad_ensemble_arguments_raise(tmp_path, kwargs):
+    with pytest.raises(ValueError):
+        hwe.run_ensemble(tmp_path, **kwargs)
+
+
+def test_member_file_is_json_lines(tmp_path):
+    path = hwe.member_path(tmp_path, "advanced", 20, 150)
+    path.write_text(json.dumps(_member(0, 0.7, 0.71)) + "\n" + "not json\n" + json.dumps([1, 2]) + "\n")
+    assert [r["k"] for r in hwe.load_members(path)] == [0]
