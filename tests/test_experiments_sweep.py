@@ -92,40 +92,36 @@ def test_ctrl_c_on_the_pool_keeps_finished_points(engine, tmp_path):
     # loaded machine starves this polling loop for a few seconds (the test stops it after one point)
     spec_file.write_text("settle = 0\nwingbeats = 100\n[parameters]\n"
                          "stroke_amplitude_deg = {start = 100.0, stop = 150.0, num = 16}\n")
+    out = tmp_path / "out"
     import fmav_mujoco
 
     env = dict(os.environ)
     root = str(Path(fmav_mujoco.__file__).resolve().parents[1])
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
 
+    def default_sigint():
+        # a test run whose launcher ignores SIGINT (GNU time does) passes that on to its children, and
+        # the sweep would just run to the end: give it the default a terminal gives
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    proc = subprocess.Popen([sys.executable, "-m", "fmav_mujoco.cli", "sweep", str(spec_file), "--out", str(out),
+                             "--engine", engine],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            env=env, preexec_fn=default_sigint)
+
     def stored():
         return [p for p in out.glob("*.json") if p.name != "sweep.json"]
 
-    # on a starved machine the whole sweep can finish between the first stored point and the SIGINT
-    # (all 16 points stored, exit code 0): that run says nothing about Ctrl-C, so it is run again
-    for attempt in range(3):
-        out = tmp_path / f"out{attempt}"
-        proc = subprocess.Popen([sys.executable, "-m", "fmav_mujoco.cli", "sweep", str(spec_file), "--out", str(out),
-                                 "--engine", engine],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-                                env=env)
-        try:
-            deadline = time.monotonic() + 120
-            while not stored() and time.monotonic() < deadline and proc.poll() is None:
-                time.sleep(0.02)
-            if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, signal.SIGINT)
-                except ProcessLookupError:
-                    pass  # it finished just now: the retry below
-            _, err = proc.communicate(timeout=30)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-        if not (proc.returncode == 0 and len(stored()) == 16):
-            break  # interrupted (or failed: the assertions below say how)
-    else:
-        pytest.fail("the sweep finished before the SIGINT reached it in three attempts")
+    try:
+        deadline = time.monotonic() + 120
+        while not stored() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.02)
+        assert proc.poll() is None, proc.communicate()
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
     assert proc.returncode == 130 and "interrupted" in err
     assert f"fmav sweep {spec_file} --out {out}" in err  # how to resume
     assert "Traceback" not in err
