@@ -464,7 +464,7 @@ def hover_wake_ensemble(timing: str, n_pairs: int, cycles: int = HOVER_WAKE_CYCL
             progress(f"pair {k + 1}/{n_pairs}: mean C_L managed {rec['managed'][0]:.4f}, "
                      f"unmanaged {rec['unmanaged'][0]:.4f}")
     s = hwe.summarise(members)
-    peaks = np.array([(r["managed"][1], r["unmanaged"][1]) for r in members if r["managed"] and r["unmanaged"]])
+    peaks = np.array([(r["managed"][1], r["unmanaged"][1]) for r in hwe.complete_members(members)])
     return {"managed": s.managed, "unmanaged": s.unmanaged, "peaks": peaks, "change": s.change,
             "standard_error": s.standard_error, "diverged": s.diverged, "verdict": s.verdict}
 

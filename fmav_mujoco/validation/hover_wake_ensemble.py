@@ -122,9 +122,14 @@ def verdict(change: float, standard_error: float, bar: float = BAR) -> str:
     return "undecided"
 
 
+def complete_members(members: list[dict]) -> list[dict]:
+    """The members whose managed and unmanaged runs both finished, in order of k."""
+    return sorted((r for r in members if r.get("managed") and r.get("unmanaged")), key=lambda r: r["k"])
+
+
 def summarise(members: list[dict], bar: float = BAR) -> EnsembleSummary:
     """The ensemble statistics of the members (any order; a member with a diverged run is left out)."""
-    done = sorted((r for r in members if r.get("managed") and r.get("unmanaged")), key=lambda r: r["k"])
+    done = complete_members(members)
     diverged = sorted(r["k"] for r in members if not (r.get("managed") and r.get("unmanaged")))
     m = np.array([r["managed"][0] for r in done])
     u = np.array([r["unmanaged"][0] for r in done])
@@ -223,7 +228,7 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
 
 def running_change(members: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(pairs, change, standard error) of the ensemble after each complete member, in order of k."""
-    done = sorted((r for r in members if r.get("managed") and r.get("unmanaged")), key=lambda r: r["k"])
+    done = complete_members(members)
     n, ch, se = [], [], []
     for i in range(2, len(done) + 1):
         c, e = _ratio_and_error(np.array([r["managed"][0] for r in done[:i]]),
