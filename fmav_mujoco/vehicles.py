@@ -13,8 +13,9 @@ without (``robofly``) is a wing on a fixed base.
 
 from __future__ import annotations
 
+import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -81,6 +82,19 @@ class VehicleSpec:
     def weight(self) -> float:
         """Weight of the whole vehicle, N."""
         return self.total_mass * float(np.linalg.norm(self.model.opt.gravity))
+
+    def with_steps_per_wingbeat(self, steps: int, frequency: float | None = None) -> VehicleSpec:
+        """A copy with its own MuJoCo model whose time step is 1 / (frequency * steps) s: ``steps``
+        physics steps per wingbeat at ``frequency`` Hz (None: the default kinematics' frequency).
+        This spec and its model are unchanged."""
+        if isinstance(steps, bool) or int(steps) != steps or steps < 1:
+            raise ValueError(f"steps = {steps!r} physics steps per wingbeat must be a positive integer")
+        f = self.default_kinematics.frequency if frequency is None else frequency
+        if not (isinstance(f, (int, float)) and math.isfinite(f) and f > 0):
+            raise ValueError(f"frequency = {frequency!r} Hz must be a positive finite number")
+        model = copy.copy(self.model)
+        model.opt.timestep = 1.0 / (float(f) * int(steps))
+        return replace(self, model=model)
 
 
 def _model_path(name_or_path: str | Path) -> Path:

@@ -72,3 +72,19 @@ def test_wing_inertia_contradicting_the_planform_is_refused(tmp_path):
 def test_unknown_preset_lists_the_presets():
     with pytest.raises(vehicles.VehicleError, match="presets"):
         vehicles.load("dragonfly")
+
+
+def test_steps_per_wingbeat_sets_a_copy_of_the_model_time_step():
+    v = vehicles.load("fmav")
+    dt0 = v.model.opt.timestep
+    f = v.default_kinematics.frequency
+    w = v.with_steps_per_wingbeat(400)
+    assert w.model.opt.timestep == pytest.approx(1.0 / (400 * f), rel=1e-15)
+    assert v.model.opt.timestep == dt0 and w.model is not v.model
+    assert v.with_steps_per_wingbeat(50, frequency=2 * f).model.opt.timestep == pytest.approx(1.0 / (100 * f))
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(ValueError, match="steps"):
+            v.with_steps_per_wingbeat(bad)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="frequency"):
+            v.with_steps_per_wingbeat(100, frequency=bad)

@@ -117,11 +117,10 @@ def test_wake_management_at_45_deg_over_100_chords():
 
 @pytest.mark.xfail(strict=True, reason="issue 3 open: 20 hover cycles (advanced), merging beyond a chord from the "
                                        "stroke path with merged vortices capped at u_ref c: 600 vortices (unmanaged "
-                                       "8737), drag -2.8 %, max |C_L| 4.3 (unmanaged 5.05), but mean lift +5.4 %, the "
-                                       "bar is 3 %; the unmanaged mean itself moves by +7.0 % under a 1e-9 rad phase "
-                                       "change (chaotic flow), so one pair of runs cannot resolve 3 %; over 54 pairs "
-                                       "(fmav validate hover-wake-ensemble) the mean lift changes -1.8 % +- 1.5 % "
-                                       "(1 SE): undecided")
+                                       "8804), but mean lift +3.3 % and drag +5.2 %, max |C_L| 6.67 (unmanaged 6.29); "
+                                       "the bar is 3 %. The unmanaged mean itself moves by several % under a 1e-9 rad "
+                                       "phase change (chaotic flow), so one pair of runs cannot resolve 3 %: the "
+                                       "ensemble job (fmav validate hover-wake-ensemble) is the measurement")
 @pytest.mark.parametrize("timing", ["advanced"])
 def test_wake_management_over_20_hover_cycles(timing):
     """2-D hover, 20 cycles: merging beyond a chord from the stroke path with merged vortices capped at
@@ -147,10 +146,22 @@ def test_bad_amalgamation_arguments(merge, name):
                                        "RMS over 8 chords (2.7 % over 0.5-3 chords; 0.005 -> 0.0025: 2.7 %, 1.75 %), "
                                        "the bar is 2 %. A 1 % change of the step alone moves it 0.5-0.9 %; forward "
                                        "Euler's orbit growth inflates the early LEV in proportion to the step, and the "
-                                       "trailing-edge vortex formed as the first LEV passes (3-5 chords) differs most")
+                                       "trailing-edge vortex formed as the first LEV passes (3-5 chords) differs most; "
+                                       "round-off alone moves the history 0.26 %, so this is not chaos")
 def test_time_step_convergence_at_45_deg():
     r = checks.section_time_step_convergence_45()
     assert r.passed, r
+
+
+def test_45_deg_lift_history_is_deterministic_to_round_off_over_8_chords():
+    """The 2 % bar of the convergence check lies far above what round-off alone does to the 45 deg
+    history (single- against double-precision pair sums at dt 0.005: 0.26 % RMS over 0.5-8 chords,
+    2e-5 over 0.5-3 measured), so the step's 3.3 % is discretisation error, not chaos."""
+    r = checks.section_time_step_convergence_45()
+    floor, floor_early = r.data["roundoff"]
+    assert floor < 0.2 * r.tolerance, r
+    assert floor_early < 1e-3, r
+    assert r.data["early"] > 10 * floor_early, r
 
 
 @pytest.mark.parametrize("steps_per_cycle", checks.HOVER_STRESS_STEPS)
@@ -305,3 +316,39 @@ def test_rk2_leading_edge_shedding_converges_in_the_step():
         rates[dt] = float(np.mean(h.shed_le[(h.t > 0.3) & (h.t < 1.0)]) / dt)
     assert abs(rates[0.0025] / rates[0.005] - 1.0) < 0.01, rates
     assert 1.5 < abs(rates[0.0025]) < 2.2, rates  # Euler at these steps: 1.79, 1.78
+
+
+def test_guard_keeps_even_the_newest_sheet_vortices_off_the_plate():
+    """The guard pushes every vortex within (1 + guard) a of the circle back out to that radius, and
+    the newest vortex of each sheet (exempt from it, so the trace is kept) to the nascent floor 1.01 a:
+    a sheet vortex that a step left on the plate surface would otherwise be sent off by its image."""
+    from fmav_mujoco.aero import vortex_kernels as vk
+
+    a, rho, guard = 0.25, 1.0, 0.05
+    zc, rot = 0.3 + 0.1j, complex(math.cos(0.4), math.sin(0.4))
+    radii = np.array([1.0 + 1e-6, 1.02, 1.02, 1.0 + 1e-6, 1.5])  # |zeta| / a
+    zeta = radii * a * np.exp(1j * np.array([2.0, 1.0, 2.5, 0.5, 1.2]))
+    z = zc + rot * (zeta + a * a / zeta)
+    gam = np.array([0.3, -0.2, 0.1, 0.05, 0.4])
+    st = np.zeros(vk.N_STATE)
+    zeta_c = np.array([vk.to_circle((zk - zc) * rot.conjugate(), a) for zk in z])
+    # vortex 0 is the leading-edge sheet's newest, vortex 1 the trailing edge's
+    vk._guard(z, gam, 5, st, zc, rot, a, rho, guard, 1, 0, zeta_c)
+    after = np.abs(zeta_c) / a
+    np.testing.assert_allclose(after, [vk.NASCENT_MIN_RADIUS, 1.02, 1.0 + guard, 1.0 + guard, 1.5], rtol=1e-12)
+    # the points moved radially in the circle plane, and the cache matches the new positions
+    np.testing.assert_allclose(np.angle(zeta_c), [2.0, 1.0, 2.5, 0.5, 1.2], atol=1e-12)
+    np.testing.assert_allclose(zeta_c, [vk.to_circle((zk - zc) * rot.conjugate(), a) for zk in z], atol=1e-12)
+    assert st[vk.S_GUARDED] == 3
+    assert st[vk.S_ART_RE] != 0.0 or st[vk.S_ART_IM] != 0.0  # the impulse change is booked
+
+
+def test_a_hover_run_that_once_ran_away_now_runs_on():
+    """Member k = 21 of the managed 20-cycle hover ensemble (rotation phase + 21e-9 rad) ended at step
+    260 with a leading-edge sheet vortex on the plate surface (|zeta| - a = 1e-5 a) moving at 820 U_max,
+    before the guard covered the sheets' newest vortices; it now runs through two cycles."""
+    a0, u_max, dt, mot = checks._wang_hover("advanced", 150, 21e-9)
+    merge = Amalgamation(sweep=(-0.5 * a0, 0.0, 0.5 * a0, 0.0), **checks.HOVER_WAKE_MERGE)
+    sec = VortexSection(checks.C, dt, rho=checks.RHO, lev="kutta", u_ref=u_max, merge=merge)
+    h = sec.run(mot, 300)
+    assert np.all(np.isfinite(h.force))

@@ -193,7 +193,8 @@ def test_strip_convergence_of_the_mean_lift(robofly_base_cl):
 def test_time_step_convergence_of_the_mean_lift(robofly_base_cl):
     """100 -> 200 section steps per wingbeat changes the symmetric-rotation mean lift by < 2 % (issue
     4's bar). With the former 0.05 c core it failed (+2.2 %; +2.1 % / +2.3 % over 20 wingbeats with
-    double / single pair sums); measured now +1.2 % (20 wingbeats: +1.1 % / +0.9 %)."""
+    double / single pair sums); measured now +0.1 % (with the former guard +1.2 %). Not evidence of
+    convergence on its own: from 198 to 496 steps the same case moves +6.2 %."""
     r = checks.vortex_time_step_convergence()
     assert r.data["steps"][1] == pytest.approx(198.4, abs=0.1)
     assert r.passed, r
@@ -201,27 +202,37 @@ def test_time_step_convergence_of_the_mean_lift(robofly_base_cl):
 
 def test_time_step_convergence_of_the_default_fmav_hover():
     """The default vehicle clamped at its nominal wingbeat: 100 -> 200 section steps per wingbeat changes
-    the mean lift over ten wingbeats by < 2 % (measured +0.45 %)."""
+    the mean lift over ten wingbeats by < 2 % (measured -0.04 %; from 200 to 400: +13.0 %, the xfail below)."""
     r = checks.vortex_time_step_convergence_fmav()
     assert r.passed, r
 
 
 @pytest.mark.xfail(strict=True, reason="issue 4 open: 200 -> 400 section steps per wingbeat moves the default "
-                                       "FMAV's mean lift by +12.7 % (0.05308 -> 0.05982 N; the MuJoCo step alone: "
+                                       "FMAV's mean lift by +13.0 % (0.05313 -> 0.06006 N; the MuJoCo step alone: "
                                        "-0.18 %). The wake threshold `drop` removes more of the wake at finer steps: "
-                                       "scaled with the step it gives +1.0 % / +2.3 % (100 -> 200 -> 400) but moves "
-                                       "the Robofly symmetric case +3.1 %; with drop 0, -0.9 % / +3.9 % and 1 / 7 / "
-                                       "19 section restarts; drop 0 with merged vortices capped at u_ref c, -0.7 % / "
-                                       "+3.4 %: the rest is the leading-edge shedding, as on the Robofly")
+                                       "with drop 0, -0.5 % / +3.8 % and 1 / 7 / 21 section restarts; scaled with "
+                                       "the step (with the former guard) +1.0 % / +2.3 %, but the Robofly symmetric "
+                                       "case then moves +3.1 %: the rest is the leading-edge shedding, as on the "
+                                       "Robofly")
 def test_time_step_convergence_of_the_default_fmav_hover_at_finer_steps():
     r = checks.vortex_time_step_convergence_fmav_fine()
     assert r.passed, r
 
 
+def test_lesp_gated_tier_converges_from_200_to_400_steps_on_the_default_fmav():
+    """Where the always-shedding tier moves +13.0 %, gating the leading edge by the LESP (critical value
+    from the Dickinson & Goetz stall angle) converges: 200 -> 400 section steps per wingbeat move the
+    clamped FMAV's mean lift by less than 2 % (measured -0.3 %; critical values 0.15 / 0.3: +1.4 % /
+    +0.6 %). From 100 to 200 the gated tier still moves +5.5 % (in the detail)."""
+    r = checks.vortex_time_step_convergence_fmav_lesp()
+    assert r.passed, r
+    assert "100 -> 200 steps/wb" in r.detail
+
+
 @pytest.mark.xfail(strict=True, reason="issue 4 open: with advanced and delayed rotation 100 -> 200 section steps "
-                                       "per wingbeat moves the 10-wingbeat mean lift by +4.1 % and -6.3 % (20 "
-                                       "wingbeats: +3.9 %, -6.7 %; the same with the former 0.05 c core), the bar is "
-                                       "2 %; finer steps move the symmetric case too (+7.7 % at 331 steps)")
+                                       "per wingbeat moves the 10-wingbeat mean lift by +3.7 % and -6.0 % (the "
+                                       "same with the former 0.05 c core), the bar is 2 %; finer steps move the "
+                                       "symmetric case too (+6.2 % from 198 to 496 steps)")
 @pytest.mark.parametrize("case", ["advanced", "delayed"])
 def test_time_step_convergence_of_the_mean_lift_other_rotation_timings(case):
     assert checks.vortex_time_step_convergence(case).passed

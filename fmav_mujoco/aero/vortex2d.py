@@ -164,7 +164,9 @@ class VortexSection:
             converged in the step.
         eps_z: regularisation of 1/z' in the convection velocity (keeps vortices next to an edge from
             being catapulted).
-        guard: vortices closer than (1 + guard) a to the circle are pushed out (impulse change booked).
+        guard: vortices closer than (1 + guard) a to the circle are pushed out (impulse change booked);
+            the newest vortex of each sheet only to the nascent floor 1.01 a, so no vortex that a step
+            carried onto the plate surface reaches the next convection (it would leave at ~10^3 u_ref).
         scheme: "euler" (the seed's forward Euler) or "rk2" (Heun); see ``core`` for the step
             convergence of each.
         substep_tol: most chord lengths an edge may travel in one sub-step; max_substeps: cap.

@@ -423,19 +423,28 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
     return n
 
 
+#: no vortex comes closer to the circle than this (radius / a): the nascent vortices' floor
+NASCENT_MIN_RADIUS = 1.01
+
+
 @njit(cache=True, fastmath=False)
 def _guard(z, gam, n, st, zc, rot, a, rho, guard, skip_te, skip_le, zeta_c):
-    """Push vortices that came within (1 + guard) a of the circle back out; book the impulse change."""
+    """Push vortices that came within (1 + guard) a of the circle back out; book the impulse change.
+
+    The newest vortex of each sheet (skip_te, skip_le) only needs to stay off the plate: it is pushed
+    out to the nascent vortices' floor, NASCENT_MIN_RADIUS a, if it came closer. (Exempting it
+    altogether let a sheet vortex that one step carried onto the plate surface -- |zeta| - a ~ 1e-6 a
+    after the crossing reflection -- reach the next convection, where its image sent it off at
+    800-6000 U_max: the runaway that ended the diverged 20-cycle hover runs.)"""
     conj_rot = rot.conjugate()
-    rmin = (1.0 + guard) * a
+    rmin_all = max(1.0 + guard, NASCENT_MIN_RADIUS) * a
     # |zeta| < rmin implies |zh| <= rmin + a^2 / rmin < (2 + guard) a: skip the map for the rest
-    far2 = ((2.0 + guard) * a) ** 2
+    far2 = (rmin_all + a * a / rmin_all) ** 2
     for k in range(n):
-        if k == skip_te or k == skip_le:
-            continue
         d = z[k] - zc
         if d.real * d.real + d.imag * d.imag > far2:
             continue
+        rmin = NASCENT_MIN_RADIUS * a if (k == skip_te or k == skip_le) else rmin_all
         zh = d * conj_rot
         zeta = zeta_c[k]
         r = abs(zeta)
@@ -508,8 +517,8 @@ def _nascent_in_cone(zeta, edge_x, a, max_angle):
         ang = max_angle if ang > 0.0 else -max_angle
         w = abs(w) * complex(math.cos(ang), math.sin(ang))
         zeta = edge_x + sgn * w
-    if abs(zeta) < 1.01 * a:
-        zeta *= 1.01 * a / abs(zeta)
+    if abs(zeta) < NASCENT_MIN_RADIUS * a:
+        zeta *= NASCENT_MIN_RADIUS * a / abs(zeta)
     return zeta
 
 

@@ -391,8 +391,27 @@ class VortexAero:
     """The point-vortex tier behind the simulator's aero interface (``bind``, ``reset``, ``step``).
 
     Args:
-        lev: leading-edge shedding, "kutta" (Ansari: always), "lesp" (gated by the leading-edge
-            suction parameter) or "none"; lesp_crit: the critical LESP for "lesp".
+        lev: leading-edge shedding, "kutta" (Ansari: always; the default, as in the seed), "lesp"
+            (gated by the leading-edge suction parameter) or "none"; lesp_crit: the critical LESP for
+            "lesp". Step convergence of the two (16 strips, 10-wingbeat means, change of the mean lift
+            from 100 to 200 section steps per wingbeat, then to 500 on the Robofly / 400 on the
+            clamped FMAV, MuJoCo at 400 for the latter; measured):
+
+            ========================  ==========  ===========  ==========  ===============
+            lev, lesp_crit            advanced    symmetric    delayed     FMAV
+            ========================  ==========  ===========  ==========  ===============
+            kutta                     +3.7/+1.1   +0.1/+6.2    -6.0/-7.0   -0.0 / +13.0 %
+            lesp, sin(13.5 deg)       +2.6/+0.3   -1.3/+0.4    -1.2/-1.4   +5.5 / -0.3 %
+            lesp, 0.15                +3.0/-1.0   +0.2/-1.9    -2.5/+2.1   +2.2 / +1.4 %
+            lesp, 0.30                +3.2/+1.0   -0.4/-2.0    -0.5/-0.5   +2.7 / +0.6 %
+            ========================  ==========  ===========  ==========  ===============
+
+            Gating (sin(13.5 deg): the Dickinson & Goetz stall angle) removes most of the fine-step
+            drift of the always-shedding tier, but no choice meets a 2 % bar from 100 to 200 steps
+            in every case: 100 steps per wingbeat is too coarse for the gated leading edge on the
+            FMAV. With sin(13.5 deg) the translating Robofly wing gives C_L 1.74 over 2-3 chords
+            (always-shedding: 1.95; Dickinson's fit 1.80) and 99 steps per wingbeat mean C_L 2.28 /
+            2.10 / 1.63 for advanced / symmetric / delayed rotation.
         wake_wingbeats: per section, the vortex budget as a length of wake history: the hard cap of
             the amalgamation is the number of vortices the section sheds in this many wingbeats (two per
             section step, one with ``lev="none"``), so the wake kept, in time, does not depend on the
@@ -416,17 +435,18 @@ class VortexAero:
             is not step-consistent (every vortex carries circulation ~ the step, so finer steps remove
             more of the wake, young vortices included): with trailing-edge shedding only the Robofly
             mean lift moves -2.7 % / -7.8 % from 100 to 200 / 500 section steps per wingbeat, against
-            -0.5 % / -0.9 % with drop = 0; the clamped FMAV's moves +0.45 % from 100 to 200 and +12.7 %
-            from 200 to 400. A threshold scaled with the step is no cure: FMAV +1.0 % / +2.3 %, Robofly 100 ->
-            200 symmetric +3.1 % (fixed: +1.2 %), advanced +5.2 % (+4.1 %), delayed -2.0 % (-6.3 %). It
+            -0.5 % / -0.9 % with drop = 0; the clamped FMAV's moves -0.04 % from 100 to 200 and +13.0 %
+            from 200 to 400. A threshold scaled with the step is no cure (measured while the sections' guard
+            still exempted each sheet's newest vortex): FMAV +1.0 % / +2.3 %, Robofly 100 -> 200
+            symmetric +3.1 % (fixed: +1.2 %), advanced +5.2 % (+4.1 %), delayed -2.0 % (-6.3 %). It
             stays on because it also keeps the hovering strips' amalgamation from building strong
-            vortices: with drop = 0 the 2 s free flight restarted sections 14 times (5 in one
-            section), against once with it, and the clamped FMAV 1 / 7 / 19 times at 100 / 200 / 400
-            steps per wingbeat (0 / 0 / 2 with it).
+            vortices: with drop = 0 the clamped FMAV restarts sections 1 / 7 / 21 times at 100 / 200 / 400
+            steps per wingbeat (never with it), and the 2 s free flight restarted them 14 times (5 in
+            one section) against once with it (with the former guard).
         core: vortex core radius, fraction of the local chord; None: the 2-D section's default for the
-            scheme (0.025 with "euler": the Robofly symmetric-rotation mean lift changes by +1.2 % /
-            +7.7 % from 99 to 198 / 331 section steps per wingbeat, 10-wingbeat means; with 0.05 by
-            +2.2 % / +9.2 %; 0.0125 with "rk2"); eps_z, guard, capture, scheme: as
+            scheme (0.025 with "euler": the Robofly symmetric-rotation mean lift changes by +0.1 % /
+            +6.2 % from 99 to 198 / 496 section steps per wingbeat, 10-wingbeat means; with the former
+            guard +1.2 % / +7.7 % to 198 / 331, and with a 0.05 core +2.2 % / +9.2 %; 0.0125 with "rk2"); eps_z, guard, capture, scheme: as
             :class:`~fmav_mujoco.aero.vortex2d.VortexSection`. precision: of the sections' pair sums,
             "single" (default: the speed target) or "double" (see ``VortexSection``).
         substep_tol: chord lengths an edge may travel per section sub-step; max_substeps: cap.

@@ -61,7 +61,6 @@ Results
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import itertools
 import json
@@ -325,9 +324,7 @@ def point_vehicle(job: dict, frequency: float):
     if "n_strips" in s:
         vehicle = replace(vehicle, n_strips=int(s["n_strips"]))
     if "steps_per_wingbeat" in s:
-        model = copy.copy(vehicle.model)
-        model.opt.timestep = 1.0 / (frequency * int(s["steps_per_wingbeat"]))
-        vehicle = replace(vehicle, model=model)
+        vehicle = vehicle.with_steps_per_wingbeat(int(s["steps_per_wingbeat"]), frequency)
     if job.get("structure", "rigid") == "flexible":
         if vehicle.structure is None:
             raise ValueError(f"vehicle {vehicle.name!r} defines no wing structure (wing_EI_root, wing_GJ_root): "

@@ -477,13 +477,26 @@ def section_time_step_convergence_45() -> CheckResult:
     for dt in (0.01, 0.005):
         _, h = _start_45(dt, 8.5, False)
         hist[dt] = np.interp(xs, U * h.t_force / C, h.force.imag / (0.5 * RHO * U**2 * C))
-    change = float(np.sqrt(np.mean((hist[0.01] - hist[0.005]) ** 2)) / np.sqrt(np.mean(hist[0.005] ** 2)))
+    change = _rms_change(hist[0.01], hist[0.005])
     early = xs <= 3.0
-    change_early = float(np.sqrt(np.mean((hist[0.01][early] - hist[0.005][early]) ** 2))
-                         / np.sqrt(np.mean(hist[0.005][early] ** 2)))
+    change_early = _rms_change(hist[0.01][early], hist[0.005][early])
+    # the same dt 0.005 run with single-precision pair sums: how far round-off alone moves the history
+    from ..aero.vortex2d import VortexSection, impulsive_start
+
+    sec = VortexSection(C, 0.005, rho=RHO, lev="kutta", u_ref=U, precision="single")
+    h = sec.run(impulsive_start(U, 45.0, C), int(round(8.5 / 0.005)))
+    single = np.interp(xs, U * h.t_force / C, h.force.imag / (0.5 * RHO * U**2 * C))
+    floor, floor_early = _rms_change(single, hist[0.005]), _rms_change(single[early], hist[0.005][early])
     return _result("section.time_step_convergence_45deg", "45 deg start: RMS lift change, dt 0.01 -> 0.005 c/U",
                    change, 0.0, 0.02, "-", change < 0.02, "issue 3 acceptance (convergence)", "m < tol",
-                   detail=f"over 0.5-3 chords only: {change_early:.4f}", x=xs, cl=hist)
+                   detail=f"over 0.5-3 chords only: {change_early:.4f}; round-off alone (single-precision pair "
+                          f"sums at dt 0.005): {floor:.4f}, over 0.5-3 chords {floor_early:.2e}", x=xs, cl=hist,
+                   roundoff=(floor, floor_early), early=change_early)
+
+
+def _rms_change(a: np.ndarray, b: np.ndarray) -> float:
+    """RMS of a - b relative to the RMS of b."""
+    return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b ** 2)))
 
 
 # ============================================================================ quasi-steady strips
@@ -996,17 +1009,12 @@ def _clamped_fmav_lift(aero, skip: int, wingbeats: int, physics_steps_per_wingbe
     """(mean world-vertical aerodynamic force of both wings over ``wingbeats`` wingbeats after ``skip``,
     N; the simulator) of the default FMAV clamped at its nominal wingbeat with tier ``aero``, at the
     vehicle's own MuJoCo time step or at ``physics_steps_per_wingbeat``."""
-    import copy
-    from dataclasses import replace
-
     from ..sim import Simulator
     from ..vehicles import load
 
     vehicle = load("fmav")
     if physics_steps_per_wingbeat is not None:
-        model = copy.copy(vehicle.model)
-        model.opt.timestep = 1.0 / (vehicle.default_kinematics.frequency * int(physics_steps_per_wingbeat))
-        vehicle = replace(vehicle, model=model)
+        vehicle = vehicle.with_steps_per_wingbeat(physics_steps_per_wingbeat)
     sim = Simulator(vehicle, aero=aero, clamp_body=True)
     spw = sim.steps_per_wingbeat
     sim.step(skip * spw)
@@ -1045,17 +1053,26 @@ def vortex_time_step_convergence_fmav() -> CheckResult:
                    detail=f"mean lift {s0:g} steps/wb {l0:.5g} N, {s1:g} steps/wb {l1:.5g} N")
 
 
+def _fmav_step_halving(physics_steps_per_wingbeat: int | None = None, **aero_options):
+    """((coarse, fine) section steps per wingbeat, (coarse, fine) mean lift N, (coarse, fine) section
+    restarts) of the clamped default FMAV with sections every 2nd and every physics step, vortex tier
+    ``VortexAero(**aero_options)``, MuJoCo at ``physics_steps_per_wingbeat`` (None: the vehicle's)."""
+    from ..aero.vortex_strips import VortexAero
+
+    out = {}
+    for every in (2, 1):
+        mean, sim = _clamped_fmav_lift(VortexAero(update_every=every, **aero_options), 2, 10,
+                                       physics_steps_per_wingbeat=physics_steps_per_wingbeat)
+        out[sim.aero.steps_per_wingbeat] = (mean, sim.warnings().get("vortex_section_restarts", 0))
+    steps = tuple(sorted(out))
+    return steps, tuple(out[k][0] for k in steps), tuple(out[k][1] for k in steps)
+
+
 def vortex_time_step_convergence_fmav_fine() -> CheckResult:
     """The default FMAV clamped at its nominal wingbeat, vortex tier: 200 -> 400 section steps per
     wingbeat (MuJoCo at 400 steps per wingbeat, sections every 2nd / every step; the physics step alone
     moves the mean lift by -0.18 %) changes the mean lift over wingbeats 3-12 by < 2 %."""
-    from ..aero.vortex_strips import VortexAero
-
-    lift = {}
-    for every in (2, 1):
-        mean, sim = _clamped_fmav_lift(VortexAero(update_every=every), 2, 10, physics_steps_per_wingbeat=400)
-        lift[sim.aero.steps_per_wingbeat] = (mean, sim.warnings().get("vortex_section_restarts", 0))
-    (s0, (l0, r0)), (s1, (l1, r1)) = sorted(lift.items())
+    (s0, s1), (l0, l1), (r0, r1) = _fmav_step_halving(400)
     change = abs(l1 / l0 - 1.0)
     return _result("robofly.time_step_convergence_vortex_fmav_fine", "clamped FMAV, vortex tier: |mean lift(400 "
                    "steps/wb) / lift(200) - 1|", change, 0.0, 0.02, "-", change < 0.02 and (s0, s1) == (200.0, 400.0),
@@ -1064,8 +1081,25 @@ def vortex_time_step_convergence_fmav_fine() -> CheckResult:
                           f"({r1} section restarts)")
 
 
-# ============================================================================ weight support
-@lru_cache(maxsize=None)
+def vortex_time_step_convergence_fmav_lesp() -> CheckResult:
+    """The clamped default FMAV with leading-edge shedding gated by the LESP (critical value the sine
+    of the Dickinson & Goetz stall angle, as in :func:`section_no_delay_below_stall`):
+    200 -> 400 section steps per wingbeat (MuJoCo at 400) changes the mean lift by < 2 %, where the
+    always-shedding default moves +13.0 % (:func:`vortex_time_step_convergence_fmav_fine`). Not an
+    acceptance point (that is 100 -> 200, reported in the detail: the gated tier needs 200 steps per
+    wingbeat); it shows where the vortex tier does converge in the step."""
+    crit = math.sin(math.radians(ref.DICKINSON_GOETZ_STALL_DEG))
+    (s0, s1), (l0, l1), _ = _fmav_step_halving(400, lev="lesp", lesp_crit=crit)
+    change = abs(l1 / l0 - 1.0)
+    (c0, c1), (k0, k1), _ = _fmav_step_halving(None, lev="lesp", lesp_crit=crit)
+    return _result("robofly.time_step_convergence_vortex_fmav_lesp", "clamped FMAV, LESP-gated vortex tier: "
+                   "|mean lift(400 steps/wb) / lift(200) - 1|", change, 0.0, 0.02, "-",
+                   change < 0.02 and (s0, s1) == (200.0, 400.0), "step convergence of the LESP-gated tier",
+                   "m < tol", detail=f"mean lift {s0:g} / {s1:g} steps/wb {l0:.5g} / {l1:.5g} N; at the vehicle's "
+                                     f"MuJoCo step {c0:g} -> {c1:g} steps/wb: {k0:.5g} -> {k1:.5g} N "
+                                     f"({k1 / k0 - 1.0:+.2%})")
+
+
 def fmav_trim():
     """(vehicle, TrimResult) of the default FMAV's quasi-steady hover trim (body clamped). Cached:
     the test suite's session trim is this one."""
@@ -1186,6 +1220,8 @@ register("robofly.time_step_convergence_vortex_attached_drop_0", "robofly",
          partial(vortex_time_step_convergence_attached, 0.0), quick=False)
 register("robofly.time_step_convergence_vortex_fmav", "robofly", vortex_time_step_convergence_fmav, quick=False)
 register("robofly.time_step_convergence_vortex_fmav_fine", "robofly", vortex_time_step_convergence_fmav_fine,
+         quick=False)
+register("robofly.time_step_convergence_vortex_fmav_lesp", "robofly", vortex_time_step_convergence_fmav_lesp,
          quick=False)
 register("robofly.fmav_tier_lift_ratio", "robofly", vortex_qs_hover_lift_ratio, quick=False)
 register("trim.fmav_weight_support", "trim", partial(_trim_check, 0))
