@@ -438,7 +438,7 @@ def _guard(z, gam, n, st, zc, rot, a, rho, guard, skip_te, skip_le, zeta_c):
     800-6000 U_max: the runaway that ended the diverged 20-cycle hover runs.)"""
     conj_rot = rot.conjugate()
     rmin_all = max(1.0 + guard, NASCENT_MIN_RADIUS) * a
-    # |zeta| < rmin implies |zh| <= rmin + a^2 / rmin < (2 + guard) a: skip the map for the rest
+    # |zeta| < rmin implies |zh| <= rmin + a^2 / rmin (|zeta| + a^2/|zeta| grows for |zeta| > a): skip the rest
     far2 = (rmin_all + a * a / rmin_all) ** 2
     for k in range(n):
         d = z[k] - zc

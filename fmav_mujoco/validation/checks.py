@@ -1100,6 +1100,8 @@ def vortex_time_step_convergence_fmav_lesp() -> CheckResult:
                                      f"({k1 / k0 - 1.0:+.2%})")
 
 
+# ============================================================================ weight support
+@lru_cache(maxsize=None)
 def fmav_trim():
     """(vehicle, TrimResult) of the default FMAV's quasi-steady hover trim (body clamped). Cached:
     the test suite's session trim is this one."""

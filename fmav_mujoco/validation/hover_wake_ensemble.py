@@ -14,15 +14,16 @@ within a few cycles, and the paired changes scatter as much as independent ones 
 the bar: "pass" if it lies inside (-bar, bar), "fail" if it lies wholly outside, else "undecided".
 
 Members are written one JSON line each as they finish, so an interrupted run resumes where it
-stopped (the file name carries the timing, cycles and steps per cycle). A member is about 3.5 min
+stopped (the file name carries the timing, cycles and steps per cycle). A member is 2.5-3.5 min
 of one core here. Lift coefficients are on U_max = pi f A0 and the chord (per unit span); means are
 over cycles 2 to ``cycles``.
 
-Measured (advanced rotation, 20 cycles, 150 steps per cycle; members k = 0-9 and 18-75 but 74, 67
-in all): 54 complete pairs (11 unmanaged and 2 managed runs diverged); mean C_L managed 0.762
-(SD 0.049), unmanaged 0.776 (SD 0.069); lift change -1.84 % +- 1.47 % (1 SE), 95 % interval
--4.7 % .. +1.1 %: undecided; drag change -0.92 % +- 0.55 %, inside the bar. One pair's change
-scatters with an SD of 11.9 % (range -31 % .. +26 %), so resolving 3 % at this mean takes ~300 pairs.
+Measured (advanced rotation, 20 cycles, 150 steps per cycle; members k = 0-45): 46 complete pairs,
+no run diverged; mean C_L managed 0.755 (SD 0.053), unmanaged 0.756 (SD 0.055); lift change
+-0.15 % +- 1.49 % (1 SE), 95 % interval -3.1 % .. +2.8 %: undecided, just; drag change -1.26 % +- 0.59 %,
+inside the bar. One pair's change scatters with an SD of 10.3 % (range -23 % .. +36 %), so a
+95 % interval of +-2 % takes about 100 pairs. (Before the sections' guard covered each sheet's newest
+vortex, 14 of 72 members had a run end in a runaway, and 54 complete pairs gave -1.84 % +- 1.47 %.)
 """
 
 from __future__ import annotations
