@@ -360,11 +360,11 @@ HOVER_STRESS_STEPS = (150, 300)
 
 
 @lru_cache(maxsize=None)
-def _start_45(dt: float, chords: float, managed: bool):
+def _start_45(dt: float, chords: float, managed: bool, precision: str = "double"):
     from ..aero.vortex2d import Amalgamation, VortexSection, impulsive_start
 
     merge = Amalgamation(limit=300, hard=600, near=1.0) if managed else None
-    sec = VortexSection(C, dt, rho=RHO, lev="kutta", u_ref=U, merge=merge)
+    sec = VortexSection(C, dt, rho=RHO, lev="kutta", u_ref=U, merge=merge, precision=precision)
     return sec, sec.run(impulsive_start(U, 45.0, C), int(round(chords / dt)))
 
 
@@ -481,10 +481,7 @@ def section_time_step_convergence_45() -> CheckResult:
     early = xs <= 3.0
     change_early = _rms_change(hist[0.01][early], hist[0.005][early])
     # the same dt 0.005 run with single-precision pair sums: how far round-off alone moves the history
-    from ..aero.vortex2d import VortexSection, impulsive_start
-
-    sec = VortexSection(C, 0.005, rho=RHO, lev="kutta", u_ref=U, precision="single")
-    h = sec.run(impulsive_start(U, 45.0, C), int(round(8.5 / 0.005)))
+    _, h = _start_45(0.005, 8.5, False, "single")
     single = np.interp(xs, U * h.t_force / C, h.force.imag / (0.5 * RHO * U**2 * C))
     floor, floor_early = _rms_change(single, hist[0.005]), _rms_change(single[early], hist[0.005][early])
     return _result("section.time_step_convergence_45deg", "45 deg start: RMS lift change, dt 0.01 -> 0.005 c/U",
