@@ -66,11 +66,13 @@ def test_dickinson_goetz_delayed_stall_at_45_deg():
     assert np.abs(ft[x > 0.5]).mean() < 0.2 * np.abs(fn[x > 0.5]).mean()
 
 
-@pytest.mark.xfail(strict=True, reason="issue 3 open: resolved (RK2, dt 0.005 c/U, early lift converged in the "
-                                       "step) the ratio is 1.17, below the band [1.3, 2.0]: the inviscid section's "
-                                       "lift drops less after the first LEV leaves than in the experiment; the default "
-                                       "check's 1.69 comes from forward Euler's numerical diffusion at dt 0.02")
+@pytest.mark.xfail(strict=True, reason="issue 3 open: at dt 0.005 c/U, where the section has converged in the "
+                                       "step (below its lag), the ratio is 1.26, below the band [1.3, 2.0]; more orbit "
+                                       "spreading raises it (lag 0.015: 1.47, 0.02: 1.69) but then the street is not "
+                                       "converged in the step; no spreading (RK2, core 0.0125): 1.17")
 def test_dickinson_goetz_at_a_resolved_step():
+    """The ratio at dt 0.005 c/U, a step at which the section has converged (see the 45 deg
+    convergence test), in the experiment's band too."""
     r = checks.section_dickinson_goetz_resolved()
     assert r.passed, r
 
@@ -142,21 +144,19 @@ def test_bad_amalgamation_arguments(merge, name):
         VortexSection(1.0, 0.01, merge=merge)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 3 open: 0.01 -> 0.005 c/U changes the 45 deg lift history by 3.3 % "
-                                       "RMS over 8 chords (2.7 % over 0.5-3 chords; 0.005 -> 0.0025: 2.7 %, 1.75 %), "
-                                       "the bar is 2 %. A 1 % change of the step alone moves it 0.5-0.9 %; forward "
-                                       "Euler's orbit growth inflates the early LEV in proportion to the step, and the "
-                                       "trailing-edge vortex formed as the first LEV passes (3-5 chords) differs most; "
-                                       "round-off alone moves the history 0.26 %, so this is not chaos")
 def test_time_step_convergence_at_45_deg():
+    """Acceptance: halving the step (0.01 -> 0.005 c/U) moves the 8-chord lift history < 2 % RMS. The
+    finer step runs below the lag (0.01 c/U), so this measures the convergence of the lagged scheme
+    to the model it defines (forward Euler without the lag: 3.3 %)."""
     r = checks.section_time_step_convergence_45()
     assert r.passed, r
 
 
 def test_45_deg_lift_history_is_deterministic_to_round_off_over_8_chords():
     """The 2 % bar of the convergence check lies far above what round-off alone does to the 45 deg
-    history (single- against double-precision pair sums at dt 0.005: 0.26 % RMS over 0.5-8 chords,
-    2e-5 over 0.5-3 measured), so the step's 3.3 % is discretisation error, not chaos."""
+    history (single- against double-precision pair sums at dt 0.005: 0.14 % RMS over 0.5-8 chords,
+    1.4e-4 over 0.5-3 measured; forward Euler without the lag: 0.26 %, 2e-5), so the street is not
+    chaotic over 8 chords and the step's change is discretisation error."""
     r = checks.section_time_step_convergence_45()
     floor, floor_early = r.data["roundoff"]
     assert floor < 0.2 * r.tolerance, r
@@ -198,6 +198,8 @@ def test_section_motion_from_wing_kinematics():
     (dict(chord=1.0, dt=0.01, nascent_angle_deg=0.0), "nascent_angle_deg"),
     (dict(chord=1.0, dt=0.01, wall_core=float("nan")), "wall_core"),
     (dict(chord=1.0, dt=0.01, precision="half"), "precision"),
+    (dict(chord=1.0, dt=0.01, lag=-0.01), "lag"),
+    (dict(chord=1.0, dt=0.01, lag=float("nan")), "lag"),
 ])
 def test_bad_section_arguments(kwargs, name):
     with pytest.raises(ValueError, match=name):
@@ -352,3 +354,44 @@ def test_a_hover_run_that_once_ran_away_now_runs_on():
     sec = VortexSection(checks.C, dt, rho=checks.RHO, lev="kutta", u_ref=u_max, merge=merge)
     h = sec.run(mot, 300)
     assert np.all(np.isfinite(h.force))
+
+
+def _corotating_pair_separation(dt: float, lag: float, t_end: float, d0: float = 1.0, gamma: float = 1.0) -> float:
+    """Separation (m) after t_end of two equal vortices (gamma m^2/s each, d0 apart) orbiting each other
+    50 chords from a plate at rest that sheds nothing, so only their mutual velocity moves them."""
+    from fmav_mujoco.aero import vortex_kernels as vk
+
+    sec = VortexSection(C, dt, u_ref=U, te_shedding=False, lag=lag)
+    sec.start(PlateState(0j, 0.0, 0j, 0.0))
+    sec.z[:2] = [50.0 - 0.5 * d0, 50.0 + 0.5 * d0]
+    sec.gam[:2] = gamma
+    sec.st[vk.S_N] = 2
+    for _ in range(int(round(t_end / dt))):
+        sec.step(PlateState(0j, 0.0, 0j, 0.0))
+    return abs(sec.z[1] - sec.z[0])
+
+
+def test_the_lag_spreads_an_orbit_like_a_forward_euler_step_of_tau():
+    """Two equal vortices orbit at omega = gamma / (pi d^2). Forward Euler with step h grows the
+    separation by sqrt(1 + (omega h)^2) per step; the lagged scheme (steps finer than tau) integrates
+    u - (tau / 2) Du/Dt, whose separation obeys d d/dt = tau omega^2 d / 2, i.e.
+    d^4 = d0^4 + 2 tau gamma^2 t / pi^2, whatever the step. Both analytic, unbounded core ignored
+    (0.025 c against d >= 1 c: 0.06 %)."""
+    tau, t_end, gamma = 0.5, 20.0, 1.0
+    expected = (1.0 + 2.0 * tau * gamma**2 * t_end / math.pi**2) ** 0.25
+    fine = _corotating_pair_separation(tau / 8, tau, t_end)
+    finer = _corotating_pair_separation(tau / 16, tau, t_end)
+    assert abs(fine / expected - 1.0) < 0.01
+    assert abs(finer / expected - 1.0) < 0.01
+    assert abs(finer / fine - 1.0) < 0.005
+    # forward Euler at the step tau itself: the discrete law, and the same spreading to O(omega tau)
+    d = 1.0
+    for _ in range(int(round(t_end / tau))):
+        d *= math.sqrt(1.0 + (gamma / (math.pi * d * d) * tau) ** 2)
+    euler_tau = _corotating_pair_separation(tau, tau, t_end)
+    assert abs(euler_tau / d - 1.0) < 0.005
+    assert abs(euler_tau / fine - 1.0) < 0.03
+    # without the lag, forward Euler at h = tau / 8 spreads the orbit as the law with h in place of tau
+    # (a fifth as much): the step, not the model, set the spreading
+    plain = _corotating_pair_separation(tau / 8, 0.0, t_end)
+    assert abs(plain / (1.0 + 2.0 * (tau / 8) * gamma**2 * t_end / math.pi**2) ** 0.25 - 1.0) < 0.01

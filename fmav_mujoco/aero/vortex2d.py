@@ -151,11 +151,12 @@ class VortexSection:
             the step, the 45-deg start's early leading-edge vortex is smaller than a 0.025 c core (rk2:
             circulation-weighted radius 0.011 c at 0.15 chord, converged in dt); it then stays on the
             edge and is pressed into the plate, and the leading-edge rate over 0.3-1 chord falls to
-            0.12 U^2 (rk2 at dt 0.0025 c/U, 655 crossing and guard corrections; euler likewise at
-            0.000625, 618 in 0.3 chord). Forward Euler's growth of every orbit (|1 + i omega dt| > 1)
+            0.12 U^2 (rk2 at dt 0.0025 c/U, 655 crossing and guard corrections; euler with lag 0
+            likewise at 0.000625, 618 in 0.3 chord). Forward Euler's growth of every orbit (|1 + i omega dt| > 1)
             inflates that vortex in proportion to the step (radius 0.052, 0.032, 0.018 c at dt 0.01,
-            0.0025, 0.000625), which made 0.025 look converged with "euler": 1.82, 1.79, 1.78, 1.74
-            U^2 at dt 0.01, 0.005, 0.0025, 0.00125 c/U, then 1.48 at 0.000625. With 0.0125 "rk2"
+            0.0025, 0.000625; without the ``lag``), which made 0.025 look converged with "euler": 1.82,
+            1.79, 1.78, 1.74 U^2 at dt 0.01, 0.005, 0.0025, 0.00125 c/U, then 1.48 at 0.000625 (the
+            lag keeps that spreading at its value for dt 0.01 c/U). With 0.0125 "rk2"
             gives 1.85, 1.85, 1.86, 1.85 U^2 over the first four, without corrections; resolved like
             this, the 45-deg street after the first vortex leaves (~3 chords) is chaotic (rk2, dt
             0.005 c/U: single- and double-precision pair sums differ by 9 % RMS over 8 chords). The step
@@ -167,8 +168,37 @@ class VortexSection:
         guard: vortices closer than (1 + guard) a to the circle are pushed out (impulse change booked);
             the newest vortex of each sheet only to the nascent floor 1.01 a, so no vortex that a step
             carried onto the plate surface reaches the next convection (it would leave at ~10^3 u_ref).
-        scheme: "euler" (the seed's forward Euler) or "rk2" (Heun); see ``core`` for the step
-            convergence of each.
+        scheme: "euler" (the seed's forward Euler) or "rk2" (Heun); see ``core`` and ``lag`` for the
+            step convergence of each.
+        lag: orbit lag tau of the "euler" scheme, in c / u_ref (0: off, the seed's scheme at every
+            step). Forward Euler grows every vortex orbit by |1 + i omega h| per step, a spreading of
+            the rolled-up vortices at the rate omega^2 h / 2; at the seed's steps that spreading is what
+            keeps the leading-edge vortex off the plate and the street regular, and it is why the
+            results depended on the step. A section whose step dt is finer than tau convects with
+            z += h (u - (tau / 2) Du/Dt), Du/Dt from a second velocity evaluation at the predicted
+            position: the modified equation of a forward-Euler step of tau (at h = tau the scheme is
+            that Euler step, so the results are continuous in dt; its own error is O(tau h)). The
+            spreading then stays at its value for a step of tau and the results converge as the step
+            falls. Sections with dt >= tau (the seed's steps; the 2-D hover; the quasi-3-D strips at
+            100 steps per wingbeat) are the seed's forward Euler, sub-steps included. Ignored with
+            "rk2". The default 0.01 is the step of the PotentialFlow.jl notebooks (aero.md 1.5).
+            Measured on the 45-deg start (both edges shedding, 8 chords; RMS change of the lift
+            history when the step halves; round-off: single- against double-precision pair sums at dt
+            0.005; Dickinson & Goetz early / late lift ratio at dt 0.005, band 1.3-2.0):
+
+            ========  ==============  ===============  =========  =========
+            lag       0.01 -> 0.005   0.005 -> 0.0025  round-off  D&G ratio
+            ========  ==============  ===============  =========  =========
+            0 (seed)  3.3 %           2.7 %            0.26 %     1.23
+            0.01      0.9 %           1.7 %            0.14 %     1.26
+            0.015     1.4 %           3.1 %            0.86 %     1.47
+            0.02      3.4 %           -                -          1.69
+            ========  ==============  ===============  =========  =========
+
+            More spreading raises the ratio (none at all, Heun with a 0.0125 c core: 1.17), but the
+            street after 3 chords becomes sensitive and the finest steps press vortices into the plate
+            (guard moves over 8 chords at lag 0.01: 251, 1112, 4047 at dt 0.01, 0.005, 0.0025; at
+            0.015: 402, 1425, 9617), so the default stays at 0.01.
         substep_tol: most chord lengths an edge may travel in one sub-step; max_substeps: cap.
         merge: an :class:`Amalgamation`, or None to keep every vortex.
         vmax_factor: a vortex faster than this times u_ref means divergence.
@@ -206,7 +236,7 @@ class VortexSection:
                  merge: Amalgamation | None = None, vmax_factor: float = 200.0, capacity: int = 1024,
                  te_shedding: bool = True, capture: bool = True, decay_time: float = 0.0, drop: float = 1e-3,
                  nascent_angle_deg: float = 45.0, wall_core: float = 1.0, precision: str = "double",
-                 label: str = "section") -> None:
+                 lag: float = 0.01, label: str = "section") -> None:
         for name, value in (("chord", chord), ("dt", dt), ("rho", rho), ("u_ref", u_ref),
                             ("substep_tol", substep_tol), ("vmax_factor", vmax_factor)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -220,6 +250,8 @@ class VortexSection:
                 raise ValueError(f"{name} = {value!r} must be a non-negative finite number")
         if not (math.isfinite(nascent_angle_deg) and 0.0 < nascent_angle_deg <= 180.0):
             raise ValueError(f"nascent_angle_deg = {nascent_angle_deg!r} must lie in (0, 180] degrees")
+        if not (isinstance(lag, (int, float)) and math.isfinite(lag) and lag >= 0.0):
+            raise ValueError(f"lag = {lag!r} must be a non-negative number of chord times c / u_ref (0: off)")
         if not (math.isfinite(wall_core) and wall_core >= 0.0):
             raise ValueError(f"wall_core = {wall_core!r} must be a non-negative number (0: off)")
         if lev not in _LEV:
@@ -256,6 +288,7 @@ class VortexSection:
         p[vk.P_DECAY], p[vk.P_DROP] = decay_time, drop
         p[vk.P_NASCENT_ANGLE] = math.radians(nascent_angle_deg)
         p[vk.P_WALL_CORE] = wall_core
+        p[vk.P_LAG] = lag * chord / u_ref
         self.params = p
         self._alloc(int(capacity))
         self.state = None

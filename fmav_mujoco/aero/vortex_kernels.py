@@ -26,7 +26,8 @@ P_SUB_TOL, P_SUB_MAX, P_MERGE_V0, P_MERGE_D0, P_MERGE_LIMIT, P_MERGE_HARD, P_MER
     9, 10, 11, 12, 13, 14, 15, 16)
 P_TE_SHED, P_CAPTURE, P_MERGE_NEAR, P_DECAY, P_DROP, P_NASCENT_ANGLE, P_WALL_CORE = 17, 18, 19, 20, 21, 22, 23
 P_SWEEP_ON, P_SWEEP_X0, P_SWEEP_Y0, P_SWEEP_X1, P_SWEEP_Y1, P_MERGE_GMAX = 24, 25, 26, 27, 28, 29
-N_PARAMS = 30
+P_LAG = 30  # orbit lag tau of the Euler scheme, s (see _section_step)
+N_PARAMS = 31
 LEV_ALWAYS, LEV_LESP, LEV_NEVER = 0, 1, 2
 SCHEME_EULER, SCHEME_RK2 = 0, 1
 
@@ -803,6 +804,13 @@ def _section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_
         m = int(math.ceil(vmax_edge * dt / (prm[P_SUB_TOL] * c)))
     m = min(max(m, 1), int(prm[P_SUB_MAX]))
     h = dt / m
+    rk2 = int(prm[P_SCHEME]) == SCHEME_RK2
+    # forward Euler grows every vortex orbit by |1 + i omega h| per step: a spreading of rolled-up
+    # vortices at the rate omega^2 h / 2 that sets the seed model's behaviour (and makes it depend on
+    # the step). Steps finer than the lag tau keep that spreading at its value for a step of tau
+    # (the modified equation of Euler), so the results converge in the step.
+    lag = prm[P_LAG]
+    lagged = (not rk2) and lag > dt * (1.0 + 1e-9)  # dt = tau is plain Euler, whatever the rounding
     p_c0 = complex(st[S_P_CIRC_RE], st[S_P_CIRC_IM])
     p_nc0 = complex(st[S_P_NC_RE], st[S_P_NC_IM])
     pc, pnc, pic, pinc = p_c0, p_nc0, st[S_PI_CIRC], st[S_PI_NC]
@@ -823,14 +831,23 @@ def _section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_
         # after the first sub-step zeta_s holds the circle-plane points at this state (the last one's end)
         velocities(z, gam, n, zc, rot, a, vb.imag, thd, delta, eps_z, prm[P_WALL_CORE], vel, zeta_s, img_s, rbuf,
                    sub > 0)
-        if int(prm[P_SCHEME]) == SCHEME_RK2:
+        if rk2 or lagged:
             for k in range(n):
                 z[k] = z_old[k] + h * vel[k]
             vb1 = zcd1 * rot1.conjugate()
             velocities(z, gam, n, zc1, rot1, a, vb1.imag, thd1, delta, eps_z, prm[P_WALL_CORE], vel2, zeta_s, img_s,
                        rbuf, False)
-            for k in range(n):
-                vel[k] = 0.5 * (vel[k] + vel2[k])
+            if lagged:
+                # z += h (u - (tau/2) Du/Dt), Du/Dt = (u1 - u0) / h: Heun's weights shifted by tau / 2h;
+                # at h = tau the weights are 1, 0 (forward Euler), as tau -> 0 they are Heun's. The
+                # local error against that flow is O(tau h^2), so it converges at first order in h
+                # with a constant proportional to tau
+                w1 = 0.5 - 0.5 * lag / h
+                for k in range(n):
+                    vel[k] = (1.0 - w1) * vel[k] + w1 * vel2[k]
+            else:
+                for k in range(n):
+                    vel[k] = 0.5 * (vel[k] + vel2[k])
         for k in range(n):
             z[k] = z_old[k] + h * vel[k]
             sp = abs(vel[k])

@@ -446,8 +446,13 @@ class VortexAero:
         core: vortex core radius, fraction of the local chord; None: the 2-D section's default for the
             scheme (0.025 with "euler": the Robofly symmetric-rotation mean lift changes by +0.1 % /
             +6.2 % from 99 to 198 / 496 section steps per wingbeat, 10-wingbeat means; with the former
-            guard +1.2 % / +7.7 % to 198 / 331, and with a 0.05 core +2.2 % / +9.2 %; 0.0125 with "rk2"); eps_z, guard, capture, scheme: as
-            :class:`~fmav_mujoco.aero.vortex2d.VortexSection`. precision: of the sections' pair sums,
+            guard +1.2 % / +7.7 % to 198 / 331, and with a 0.05 core +2.2 % / +9.2 %; 0.0125 with
+            "rk2").
+        eps_z, guard, capture, scheme, lag: as :class:`~fmav_mujoco.aero.vortex2d.VortexSection`. The
+            lag (in the strip's c / u_ref) acts only where a strip's section step is finer than it:
+            at 100 section steps per wingbeat the strips step 0.03-0.6 c / u_ref, so the Robofly and
+            the default FMAV run the seed's forward Euler there (at 400 steps per wingbeat the FMAV's
+            innermost strip runs lagged). precision: of the sections' pair sums,
             "single" (default: the speed target) or "double" (see ``VortexSection``).
         substep_tol: chord lengths an edge may travel per section sub-step; max_substeps: cap.
         min_steps_per_wingbeat: the sections advance every k-th physics step with the largest k that
@@ -473,7 +478,8 @@ class VortexAero:
                  core: float | None = None, eps_z: float = 0.1,
                  guard: float = 0.05, capture: bool = True, scheme: str = "euler", substep_tol: float = 0.15,
                  max_substeps: int = 8, min_steps_per_wingbeat: int = 100, update_every: int | None = None,
-                 coupling: str = "prescribed", shed_limit: float = 3.0, precision: str = "single") -> None:
+                 coupling: str = "prescribed", shed_limit: float = 3.0, precision: str = "single",
+                 lag: float = 0.01) -> None:
         if coupling not in COUPLING:
             raise ValueError(f"coupling = {coupling!r}; allowed: {sorted(COUPLING)}")
         if not (isinstance(wake_wingbeats, (int, float)) and math.isfinite(wake_wingbeats) and wake_wingbeats > 0):
@@ -493,7 +499,7 @@ class VortexAero:
             raise ValueError(f"update_every = {update_every!r} must be a positive integer")
         self.options = dict(lev=lev, lesp_crit=lesp_crit, core=core, eps_z=eps_z, guard=guard, capture=capture,
                             scheme=scheme, substep_tol=substep_tol, max_substeps=max_substeps, drop=drop,
-                            precision=precision)
+                            precision=precision, lag=lag)
         self.wake_wingbeats = float(wake_wingbeats)
         self._fixed_cap = None if max_vortices is None else int(max_vortices)
         self._merge_start = None if merge_start is None else int(merge_start)
