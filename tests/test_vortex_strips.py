@@ -202,13 +202,13 @@ def test_time_step_convergence_of_the_mean_lift(robofly_base_cl):
 
 def test_time_step_convergence_of_the_default_fmav_hover():
     """The default vehicle clamped at its nominal wingbeat: 100 -> 200 section steps per wingbeat changes
-    the mean lift over ten wingbeats by < 2 % (measured -0.04 %; from 200 to 400: +13.0 %, the xfail below)."""
+    the mean lift over ten wingbeats by < 2 % (measured -0.04 %; from 200 to 400: +13.1 %, the xfail below)."""
     r = checks.vortex_time_step_convergence_fmav()
     assert r.passed, r
 
 
 @pytest.mark.xfail(strict=True, reason="issue 4 open: 200 -> 400 section steps per wingbeat moves the default "
-                                       "FMAV's mean lift by +13.0 % (0.05313 -> 0.06006 N; the MuJoCo step alone: "
+                                       "FMAV's mean lift by +13.1 % (0.05313 -> 0.06009 N; the MuJoCo step alone: "
                                        "-0.18 %). The wake threshold `drop` removes more of the wake at finer steps: "
                                        "with drop 0, -0.5 % / +3.8 % and 1 / 7 / 21 section restarts; scaled with "
                                        "the step (with the former guard) +1.0 % / +2.3 %, but the Robofly symmetric "
@@ -220,10 +220,10 @@ def test_time_step_convergence_of_the_default_fmav_hover_at_finer_steps():
 
 
 def test_lesp_gated_tier_converges_from_200_to_400_steps_on_the_default_fmav():
-    """Where the always-shedding tier moves +13.0 %, gating the leading edge by the LESP (critical value
+    """Where the always-shedding tier moves +13.1 %, gating the leading edge by the LESP (critical value
     from the Dickinson & Goetz stall angle) converges: 200 -> 400 section steps per wingbeat move the
-    clamped FMAV's mean lift by less than 2 % (measured -0.3 %; critical values 0.15 / 0.3: +1.4 % /
-    +0.6 %). From 100 to 200 the gated tier still moves +5.5 % (in the detail)."""
+    clamped FMAV's mean lift by less than 2 % (measured -1.4 %; critical values 0.15 / 0.3: +0.9 % /
+    +2.5 %). From 100 to 200 the gated tier still moves +5.5 % (in the detail)."""
     r = checks.vortex_time_step_convergence_fmav_lesp()
     assert r.passed, r
     assert "100 -> 200 steps/wb" in r.detail

@@ -400,10 +400,10 @@ class VortexAero:
             ========================  ==========  ===========  ==========  ===============
             lev, lesp_crit            advanced    symmetric    delayed     FMAV
             ========================  ==========  ===========  ==========  ===============
-            kutta                     +3.7/+1.1   +0.1/+6.2    -6.0/-7.0   -0.0 / +13.0 %
-            lesp, sin(13.5 deg)       +2.6/+0.3   -1.3/+0.4    -1.2/-1.4   +5.5 / -0.3 %
-            lesp, 0.15                +3.0/-1.0   +0.2/-1.9    -2.5/+2.1   +2.2 / +1.4 %
-            lesp, 0.30                +3.2/+1.0   -0.4/-2.0    -0.5/-0.5   +2.7 / +0.6 %
+            kutta                     +3.7/+1.1   +0.1/+6.2    -6.0/-7.0   -0.0 / +13.1 %
+            lesp, sin(13.5 deg)       +2.6/+0.3   -1.3/+0.4    -1.2/-1.4   +5.5 / -1.4 %
+            lesp, 0.15                +3.0/-1.0   +0.2/-1.9    -2.5/+2.1   +2.2 / +0.9 %
+            lesp, 0.30                +3.2/+1.0   -0.4/-2.0    -0.5/-0.5   +2.7 / +2.5 %
             ========================  ==========  ===========  ==========  ===============
 
             Gating (sin(13.5 deg): the Dickinson & Goetz stall angle) removes most of the fine-step
@@ -411,7 +411,10 @@ class VortexAero:
             in every case: 100 steps per wingbeat is too coarse for the gated leading edge on the
             FMAV. With sin(13.5 deg) the translating Robofly wing gives C_L 1.74 over 2-3 chords
             (always-shedding: 1.95; Dickinson's fit 1.80) and 99 steps per wingbeat mean C_L 2.28 /
-            2.10 / 1.63 for advanced / symmetric / delayed rotation.
+            2.10 / 1.63 for advanced / symmetric / delayed rotation. At 400 steps per wingbeat the
+            FMAV's three innermost strips run below the sections' ``lag``; the FMAV column's 400-step
+            values are measured with it (without: +13.0, -0.3, +1.4, +0.6 %; the 0.30 row's move to
+            +2.5 % from the change on those three strips shows how sensitive these means are).
         wake_wingbeats: per section, the vortex budget as a length of wake history: the hard cap of
             the amalgamation is the number of vortices the section sheds in this many wingbeats (two per
             section step, one with ``lev="none"``), so the wake kept, in time, does not depend on the
@@ -435,7 +438,7 @@ class VortexAero:
             is not step-consistent (every vortex carries circulation ~ the step, so finer steps remove
             more of the wake, young vortices included): with trailing-edge shedding only the Robofly
             mean lift moves -2.7 % / -7.8 % from 100 to 200 / 500 section steps per wingbeat, against
-            -0.5 % / -0.9 % with drop = 0; the clamped FMAV's moves -0.04 % from 100 to 200 and +13.0 %
+            -0.5 % / -0.9 % with drop = 0; the clamped FMAV's moves -0.04 % from 100 to 200 and +13.1 %
             from 200 to 400. A threshold scaled with the step is no cure (measured while the sections' guard
             still exempted each sheet's newest vortex): FMAV +1.0 % / +2.3 %, Robofly 100 -> 200
             symmetric +3.1 % (fixed: +1.2 %), advanced +5.2 % (+4.1 %), delayed -2.0 % (-6.3 %). It

@@ -1084,7 +1084,7 @@ def vortex_time_step_convergence_fmav_lesp() -> CheckResult:
     """The clamped default FMAV with leading-edge shedding gated by the LESP (critical value the sine
     of the Dickinson & Goetz stall angle, as in :func:`section_no_delay_below_stall`):
     200 -> 400 section steps per wingbeat (MuJoCo at 400) changes the mean lift by < 2 %, where the
-    always-shedding default moves +13.0 % (:func:`vortex_time_step_convergence_fmav_fine`). Not an
+    always-shedding default moves +13.1 % (:func:`vortex_time_step_convergence_fmav_fine`). Not an
     acceptance point (that is 100 -> 200, reported in the detail: the gated tier needs 200 steps per
     wingbeat); it shows where the vortex tier does converge in the step."""
     crit = math.sin(math.radians(ref.DICKINSON_GOETZ_STALL_DEG))

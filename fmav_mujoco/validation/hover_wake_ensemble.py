@@ -18,12 +18,15 @@ stopped (the file name carries the timing, cycles and steps per cycle). A member
 of one core here. Lift coefficients are on U_max = pi f A0 and the chord (per unit span); means are
 over cycles 2 to ``cycles``.
 
-Measured (advanced rotation, 20 cycles, 150 steps per cycle; members k = 0-45): 46 complete pairs,
-no run diverged; mean C_L managed 0.755 (SD 0.053), unmanaged 0.756 (SD 0.055); lift change
--0.15 % +- 1.49 % (1 SE), 95 % interval -3.1 % .. +2.8 %: undecided, just; drag change -1.26 % +- 0.59 %,
-inside the bar. One pair's change scatters with an SD of 10.3 % (range -23 % .. +36 %), so a
-95 % interval of +-2 % takes about 100 pairs. (Before the sections' guard covered each sheet's newest
-vortex, 14 of 72 members had a run end in a runaway, and 54 complete pairs gave -1.84 % +- 1.47 %.)
+Measured (advanced rotation, 20 cycles, 150 steps per cycle; members k = 0-99): 100 complete pairs,
+no run diverged; mean C_L managed 0.752 (SD 0.057), unmanaged 0.769 (SD 0.062); lift change
+-2.19 % +- 1.08 % (1 SE), 95 % interval -4.3 % .. -0.1 %: undecided (and the merging does lower the
+lift); drag change -1.26 % +- 0.42 %, inside the bar. One pair's change scatters with an SD of
+9.8 % (range -24 % .. +36 %). The running mean drifted: -0.15 % +- 1.49 % at 46 pairs, -0.39 % +-
+1.36 % at 60, -2.2 % from about 85 on. Largest |C_L| over all members: 12.3 managed, 9.3 unmanaged;
+the managed peak exceeds its pair's unmanaged one in 37 of 100 pairs. (Before the sections' guard
+covered each sheet's newest vortex, 14 of 72 members had a run end in a runaway, and 54 complete
+pairs gave -1.84 % +- 1.47 %.)
 """
 
 from __future__ import annotations
