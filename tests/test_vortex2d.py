@@ -145,9 +145,10 @@ def test_bad_amalgamation_arguments(merge, name):
 
 
 def test_time_step_convergence_at_45_deg():
-    """Acceptance: halving the step (0.01 -> 0.005 c/U) moves the 8-chord lift history < 2 % RMS. The
-    finer step runs below the lag (0.01 c/U), so this measures the convergence of the lagged scheme
-    to the model it defines (forward Euler without the lag: 3.3 %)."""
+    """Acceptance: halving the step moves the 8-chord lift history < 2 % RMS, from 0.01 to 0.005 c/U
+    (measured 0.9 %) and again from 0.005 to 0.0025 (1.7 %). The finer steps run below the lag
+    (0.01 c/U), so this measures the convergence of the lagged scheme to the model it defines
+    (forward Euler without the lag: 3.3 % and 2.7 %)."""
     r = checks.section_time_step_convergence_45()
     assert r.passed, r
 
@@ -356,42 +357,54 @@ def test_a_hover_run_that_once_ran_away_now_runs_on():
     assert np.all(np.isfinite(h.force))
 
 
-def _corotating_pair_separation(dt: float, lag: float, t_end: float, d0: float = 1.0, gamma: float = 1.0) -> float:
-    """Separation (m) after t_end of two equal vortices (gamma m^2/s each, d0 apart) orbiting each other
-    50 chords from a plate at rest that sheds nothing, so only their mutual velocity moves them."""
+def _corotating_pair_separation(dt: float, lag: float, t_end: float, d0: float = 1.0, gamma: float = 1.0,
+                                plate_speed: float = 0.0) -> tuple[float, int]:
+    """(separation (m) after t_end, most sub-steps in a step) of two equal vortices (gamma m^2/s each,
+    d0 apart) orbiting each other 50 chords from a plate that sheds nothing, so only their mutual
+    velocity moves them. The plate (c = 1 m, u_ref = 1 m/s, so lag in c/u_ref is in s) is at rest or
+    moves away from them at plate_speed (m/s), which forces sub-steps."""
     from fmav_mujoco.aero import vortex_kernels as vk
 
+    def plate(t):
+        return PlateState(complex(-plate_speed * t, 0.0), 0.0, complex(-plate_speed, 0.0), 0.0)
+
     sec = VortexSection(C, dt, u_ref=U, te_shedding=False, lag=lag)
-    sec.start(PlateState(0j, 0.0, 0j, 0.0))
+    sec.start(plate(0.0))
     sec.z[:2] = [50.0 - 0.5 * d0, 50.0 + 0.5 * d0]
     sec.gam[:2] = gamma
     sec.st[vk.S_N] = 2
-    for _ in range(int(round(t_end / dt))):
-        sec.step(PlateState(0j, 0.0, 0j, 0.0))
-    return abs(sec.z[1] - sec.z[0])
+    subs = 0
+    for i in range(int(round(t_end / dt))):
+        subs = max(subs, int(sec.step(plate((i + 1) * dt))[vk.O_SUB]))
+    return abs(sec.z[1] - sec.z[0]), subs
 
 
 def test_the_lag_spreads_an_orbit_like_a_forward_euler_step_of_tau():
     """Two equal vortices orbit at omega = gamma / (pi d^2). Forward Euler with step h grows the
     separation by sqrt(1 + (omega h)^2) per step; the lagged scheme (steps finer than tau) integrates
-    u - (tau / 2) Du/Dt, whose separation obeys d d/dt = tau omega^2 d / 2, i.e.
-    d^4 = d0^4 + 2 tau gamma^2 t / pi^2, whatever the step. Both analytic, unbounded core ignored
-    (0.025 c against d >= 1 c: 0.06 %)."""
+    u - (tau / 2) Du/Dt, whose separation obeys (dd/dt) = tau omega^2 d / 2 (omega tau << 1), i.e.
+    d^4 = d0^4 + 2 tau gamma^2 t / pi^2, whatever the step and its sub-steps. Both analytic,
+    unbounded core ignored (0.025 c against d >= 1 c: 0.06 %)."""
     tau, t_end, gamma = 0.5, 20.0, 1.0
     expected = (1.0 + 2.0 * tau * gamma**2 * t_end / math.pi**2) ** 0.25
-    fine = _corotating_pair_separation(tau / 8, tau, t_end)
-    finer = _corotating_pair_separation(tau / 16, tau, t_end)
+    fine, _ = _corotating_pair_separation(tau / 8, tau, t_end)
+    finer, _ = _corotating_pair_separation(tau / 16, tau, t_end)
     assert abs(fine / expected - 1.0) < 0.01
     assert abs(finer / expected - 1.0) < 0.01
     assert abs(finer / fine - 1.0) < 0.005
+    # the same step with 3 sub-steps (the plate moves 0.125 c per step, 0.05 c per sub-step): the
+    # weights follow the sub-step, so the spreading is still the lag's
+    sub, n_sub = _corotating_pair_separation(tau / 8, tau, t_end, plate_speed=2.0)
+    assert n_sub == 3
+    assert abs(sub / expected - 1.0) < 0.01
     # forward Euler at the step tau itself: the discrete law, and the same spreading to O(omega tau)
     d = 1.0
     for _ in range(int(round(t_end / tau))):
         d *= math.sqrt(1.0 + (gamma / (math.pi * d * d) * tau) ** 2)
-    euler_tau = _corotating_pair_separation(tau, tau, t_end)
+    euler_tau, _ = _corotating_pair_separation(tau, tau, t_end)
     assert abs(euler_tau / d - 1.0) < 0.005
     assert abs(euler_tau / fine - 1.0) < 0.03
     # without the lag, forward Euler at h = tau / 8 spreads the orbit as the law with h in place of tau
     # (a fifth as much): the step, not the model, set the spreading
-    plain = _corotating_pair_separation(tau / 8, 0.0, t_end)
+    plain, _ = _corotating_pair_separation(tau / 8, 0.0, t_end)
     assert abs(plain / (1.0 + 2.0 * (tau / 8) * gamma**2 * t_end / math.pi**2) ** 0.25 - 1.0) < 0.01

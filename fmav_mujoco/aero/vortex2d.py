@@ -176,11 +176,16 @@ class VortexSection:
             keeps the leading-edge vortex off the plate and the street regular, and it is why the
             results depended on the step. A section whose step dt is finer than tau convects with
             z += h (u - (tau / 2) Du/Dt), Du/Dt from a second velocity evaluation at the predicted
-            position: the modified equation of a forward-Euler step of tau (at h = tau the scheme is
-            that Euler step, so the results are continuous in dt; its own error is O(tau h)). The
-            spreading then stays at its value for a step of tau and the results converge as the step
-            falls. Sections with dt >= tau (the seed's steps; the 2-D hover; the quasi-3-D strips at
-            100 steps per wingbeat) are the seed's forward Euler, sub-steps included. Ignored with
+            position: the modified equation of a forward-Euler step of tau for omega tau << 1 (at
+            h = tau the scheme is that Euler step; its own error is O(tau h)). The spreading then
+            stays at its value for a step of tau and the results converge as the step falls. The
+            switch is on the section step dt, not the sub-step h = dt / m: sections with dt >= tau
+            (the seed's steps; the 2-D hover; the quasi-3-D strips at 100 steps per wingbeat) are the
+            seed's forward Euler, sub-steps included, so their results are unchanged; the results
+            are continuous across dt = tau only where such steps need no sub-steps (a pair of
+            vortices spread by a plate forced to 6 sub-steps: 22 % apart at dt = 0.99 and 1.01 tau).
+            The lagged weights grow as tau / h (u1 weighs 1/2 - tau / 2h), so they amplify any jump
+            of the velocity between the two evaluations; the runaway check still catches a blow-up. Ignored with
             "rk2". The default 0.01 is the step of the PotentialFlow.jl notebooks (aero.md 1.5).
             Measured on the 45-deg start (both edges shedding, 8 chords; RMS change of the lift
             history when the step halves; round-off: single- against double-precision pair sums at dt
@@ -251,7 +256,7 @@ class VortexSection:
         if not (math.isfinite(nascent_angle_deg) and 0.0 < nascent_angle_deg <= 180.0):
             raise ValueError(f"nascent_angle_deg = {nascent_angle_deg!r} must lie in (0, 180] degrees")
         if not (isinstance(lag, (int, float)) and math.isfinite(lag) and lag >= 0.0):
-            raise ValueError(f"lag = {lag!r} must be a non-negative number of chord times c / u_ref (0: off)")
+            raise ValueError(f"lag = {lag!r} must be a non-negative finite number (in c / u_ref; 0: off)")
         if not (math.isfinite(wall_core) and wall_core >= 0.0):
             raise ValueError(f"wall_core = {wall_core!r} must be a non-negative number (0: off)")
         if lev not in _LEV:

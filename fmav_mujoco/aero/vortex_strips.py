@@ -455,7 +455,7 @@ class VortexAero:
             lag (in the strip's c / u_ref) acts only where a strip's section step is finer than it:
             at 100 section steps per wingbeat the strips step 0.03-0.6 c / u_ref, so the Robofly and
             the default FMAV run the seed's forward Euler there (at 400 steps per wingbeat the FMAV's
-            innermost strip runs lagged). precision: of the sections' pair sums,
+            three innermost strips run lagged). precision: of the sections' pair sums,
             "single" (default: the speed target) or "double" (see ``VortexSection``).
         substep_tol: chord lengths an edge may travel per section sub-step; max_substeps: cap.
         min_steps_per_wingbeat: the sections advance every k-th physics step with the largest k that

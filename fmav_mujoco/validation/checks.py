@@ -470,27 +470,33 @@ def hover_wake_ensemble(timing: str, n_pairs: int, cycles: int = HOVER_WAKE_CYCL
 
 
 def section_time_step_convergence_45() -> CheckResult:
-    """45 deg impulsive start, both edges shedding: halving the step (0.01 -> 0.005 c/U) changes the lift
-    history by < 2 % (RMS over 0.5-8 chords, relative to the RMS lift). The steps are at and below the
-    section's default lag (0.01 c/U: forward Euler at dt 0.01, the lagged scheme at 0.005), so this is
-    the convergence of the model the lag defines; forward Euler without it (``lag=0``) moves 3.3 %."""
+    """45 deg impulsive start, both edges shedding: halving the step changes the lift history by < 2 %
+    (RMS over 0.5-8 chords, relative to the RMS lift), from 0.01 to 0.005 c/U and again from 0.005 to
+    0.0025 (the measured value is the larger change). The steps are at and below the section's
+    default lag (0.01 c/U: forward Euler at dt 0.01, the lagged scheme below), so this is the
+    convergence of the model the lag defines; forward Euler without it (``lag=0``) moves 3.3 % and
+    2.7 %."""
     xs = np.linspace(0.5, 8.0, 751)
     hist = {}
-    for dt in (0.01, 0.005):
+    for dt in (0.01, 0.005, 0.0025):
         _, h = _start_45(dt, 8.5, False)
         hist[dt] = np.interp(xs, U * h.t_force / C, h.force.imag / (0.5 * RHO * U**2 * C))
-    change = _rms_change(hist[0.01], hist[0.005])
+    first = _rms_change(hist[0.01], hist[0.005])
+    second = _rms_change(hist[0.005], hist[0.0025])
+    change = max(first, second)
     early = xs <= 3.0
     change_early = _rms_change(hist[0.01][early], hist[0.005][early])
     # the same dt 0.005 run with single-precision pair sums: how far round-off alone moves the history
     _, h = _start_45(0.005, 8.5, False, "single")
     single = np.interp(xs, U * h.t_force / C, h.force.imag / (0.5 * RHO * U**2 * C))
     floor, floor_early = _rms_change(single, hist[0.005]), _rms_change(single[early], hist[0.005][early])
-    return _result("section.time_step_convergence_45deg", "45 deg start: RMS lift change, dt 0.01 -> 0.005 c/U",
-                   change, 0.0, 0.02, "-", change < 0.02, "issue 3 acceptance (convergence)", "m < tol",
-                   detail=f"over 0.5-3 chords only: {change_early:.4f}; round-off alone (single-precision pair "
-                          f"sums at dt 0.005): {floor:.4f}, over 0.5-3 chords {floor_early:.2e}", x=xs, cl=hist,
-                   roundoff=(floor, floor_early), early=change_early)
+    return _result("section.time_step_convergence_45deg", "45 deg start: RMS lift change when the step halves, "
+                   "dt 0.01 -> 0.005 -> 0.0025 c/U (larger change)", change, 0.0, 0.02, "-", change < 0.02,
+                   "issue 3 acceptance (convergence)", "m < tol",
+                   detail=f"0.01 -> 0.005: {first:.4f} (over 0.5-3 chords only: {change_early:.4f}); 0.005 -> "
+                          f"0.0025: {second:.4f}; round-off alone (single-precision pair sums at dt 0.005): "
+                          f"{floor:.4f}, over 0.5-3 chords {floor_early:.2e}", x=xs, cl=hist,
+                   roundoff=(floor, floor_early), early=change_early, changes=(first, second))
 
 
 def _rms_change(a: np.ndarray, b: np.ndarray) -> float:
