@@ -386,7 +386,11 @@ def test_the_lag_spreads_an_orbit_like_a_forward_euler_step_of_tau():
     d^4 = d0^4 + 2 tau gamma^2 t / pi^2, whatever the step and its sub-steps. Both analytic,
     unbounded core ignored (0.025 c against d >= 1 c: 0.06 %)."""
     tau, t_end, gamma = 0.5, 20.0, 1.0
-    expected = (1.0 + 2.0 * tau * gamma**2 * t_end / math.pi**2) ** 0.25
+
+    def spread(tau_model):  # d(t_end) / d0 of the law with lag tau_model
+        return (1.0 + 2.0 * tau_model * gamma**2 * t_end / math.pi**2) ** 0.25
+
+    expected = spread(tau)
     fine, _ = _corotating_pair_separation(tau / 8, tau, t_end)
     finer, _ = _corotating_pair_separation(tau / 16, tau, t_end)
     assert abs(fine / expected - 1.0) < 0.01
@@ -407,4 +411,4 @@ def test_the_lag_spreads_an_orbit_like_a_forward_euler_step_of_tau():
     # without the lag, forward Euler at h = tau / 8 spreads the orbit as the law with h in place of tau
     # (a fifth as much): the step, not the model, set the spreading
     plain, _ = _corotating_pair_separation(tau / 8, 0.0, t_end)
-    assert abs(plain / (1.0 + 2.0 * (tau / 8) * gamma**2 * t_end / math.pi**2) ** 0.25 - 1.0) < 0.01
+    assert abs(plain / spread(tau / 8) - 1.0) < 0.01

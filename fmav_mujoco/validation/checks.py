@@ -257,12 +257,8 @@ def section_dickinson_goetz_resolved() -> CheckResult:
     lift history beyond the 2 % bar (:func:`section_time_step_convergence_45`). The default check runs
     forward Euler at dt 0.02, above the lag, where the step sets the spreading of the first LEV.
     Without any spreading (Heun's RK2, core 0.0125 c, dt 0.005) the lift drops less once the first LEV
-    leaves: ratio 1.17."""
-    from ..aero.vortex2d import VortexSection, impulsive_start
-
-    dt = 0.005
-    sec = VortexSection(C, dt, rho=RHO, lev="kutta", u_ref=U)
-    h = sec.run(impulsive_start(U, 45.0, C), int(round(6.0 / dt)))
+    leaves: ratio 1.17. The run is the convergence check's (cached)."""
+    _, h = _start_45(0.005, 8.5, False)
     x = U * h.t_force / C
     cl = h.force.imag / (0.5 * RHO * U**2 * C)
     early, late = cl[(x >= 0.5) & (x <= 1.5)].mean(), cl[(x >= 4.5) & (x <= 5.5)].mean()
