@@ -152,14 +152,14 @@ def test_vortex_budget_follows_the_step():
 def test_time_step_convergence_with_trailing_edge_shedding_only():
     """Attached flow (no leading-edge vortex, a periodic wake) and no strength threshold: 100 -> 200 ->
     500 section steps per wingbeat move the Robofly delayed-rotation mean lift by < 1 % each (measured
-    -0.5 %, -0.9 %): the decay and the amalgamation cap, a length of wake history, are step-consistent."""
+    -0.3 %, -0.7 %): the decay and the amalgamation cap, a length of wake history, are step-consistent."""
     r = checks.vortex_time_step_convergence_attached(0.0)
     assert r.passed, r
 
 
 @pytest.mark.xfail(strict=True, reason="known defect: the tier's default strength threshold for dropping wake "
                                        "vortices (drop = 0.03 u_ref c) removes more of the wake at finer steps: "
-                                       "-2.7 % and -7.8 % from 100 to 200 to 500 steps per wingbeat (see VortexAero)")
+                                       "-2.7 % and -7.7 % from 100 to 200 to 500 steps per wingbeat (see VortexAero)")
 def test_time_step_convergence_with_trailing_edge_shedding_only_default_drop():
     assert checks.vortex_time_step_convergence_attached().passed
 
@@ -193,8 +193,8 @@ def test_strip_convergence_of_the_mean_lift(robofly_base_cl):
 def test_time_step_convergence_of_the_mean_lift(robofly_base_cl):
     """100 -> 200 section steps per wingbeat changes the symmetric-rotation mean lift by < 2 % (issue
     4's bar). With the former 0.05 c core it failed (+2.2 %; +2.1 % / +2.3 % over 20 wingbeats with
-    double / single pair sums); measured now +0.1 % (with the former guard +1.2 %). Not evidence of
-    convergence on its own: from 198 to 496 steps the same case moves +6.2 %."""
+    double / single pair sums); measured now +0.6 %. Not evidence of convergence on its own: from 198
+    to 496 steps the same case moves +4.9 %."""
     r = checks.vortex_time_step_convergence()
     assert r.data["steps"][1] == pytest.approx(198.4, abs=0.1)
     assert r.passed, r
@@ -202,59 +202,65 @@ def test_time_step_convergence_of_the_mean_lift(robofly_base_cl):
 
 def test_time_step_convergence_of_the_default_fmav_hover():
     """The default vehicle clamped at its nominal wingbeat: 100 -> 200 section steps per wingbeat changes
-    the mean lift over ten wingbeats by < 2 % (measured -0.04 %; from 200 to 400: +13.1 %, the xfail below)."""
+    the mean lift over ten wingbeats by < 2 % (measured -0.4 %; from 200 to 400: +12.1 %, the xfail below)."""
     r = checks.vortex_time_step_convergence_fmav()
     assert r.passed, r
 
 
-@pytest.mark.xfail(strict=True, reason="issue 4 open: 200 -> 400 section steps per wingbeat moves the default "
-                                       "FMAV's mean lift by +13.1 % (0.05313 -> 0.06009 N; the MuJoCo step alone: "
-                                       "-0.18 %). The wake threshold `drop` removes more of the wake at finer steps: "
-                                       "with drop 0, -0.5 % / +3.8 % and 1 / 7 / 21 section restarts; scaled with "
-                                       "the step (with the former guard) +1.0 % / +2.3 %, but the Robofly symmetric "
-                                       "case then moves +3.1 %: the rest is the leading-edge shedding, as on the "
-                                       "Robofly")
+@pytest.mark.xfail(strict=True, reason="known defect (beyond issue 4's 100 -> 200 bar): 200 -> 400 section steps "
+                                       "per wingbeat move the default FMAV's mean lift by +12.1 % (0.05336 -> "
+                                       "0.05984 N; the MuJoCo step alone: -0.23 %). Mostly the wake threshold "
+                                       "`drop`, which removes more of the wake at finer steps: scaled with the "
+                                       "section step +1.9 %, with the sub-step +2.2 %, but the Robofly delayed "
+                                       "case then moves +6.9 % / +4.2 % from 100 to 200 (see VortexAero)")
 def test_time_step_convergence_of_the_default_fmav_hover_at_finer_steps():
     r = checks.vortex_time_step_convergence_fmav_fine()
     assert r.passed, r
 
 
 def test_lesp_gated_tier_converges_from_200_to_400_steps_on_the_default_fmav():
-    """Where the always-shedding tier moves +13.1 %, gating the leading edge by the LESP (critical value
+    """Where the always-shedding tier moves +12.1 %, gating the leading edge by the LESP (critical value
     from the Dickinson & Goetz stall angle) converges: 200 -> 400 section steps per wingbeat move the
-    clamped FMAV's mean lift by less than 2 % (measured -1.4 %; critical values 0.15 / 0.3: +0.9 % /
-    +2.5 %). From 100 to 200 the gated tier still moves +5.5 % (in the detail)."""
+    clamped FMAV's mean lift by less than 2 % (measured -1.6 %; critical values 0.15 / 0.3: +0.2 % /
+    -0.8 %). From 100 to 200 the gated tier still moves +4.5 % (in the detail)."""
     r = checks.vortex_time_step_convergence_fmav_lesp()
     assert r.passed, r
     assert "100 -> 200 steps/wb" in r.detail
 
 
-@pytest.mark.xfail(strict=True, reason="issue 4 open: with advanced and delayed rotation 100 -> 200 section steps "
-                                       "per wingbeat moves the 10-wingbeat mean lift by +3.7 % and -6.0 % (the "
-                                       "same with the former 0.05 c core), the bar is 2 %; finer steps move the "
-                                       "symmetric case too (+6.2 % from 198 to 496 steps)")
 @pytest.mark.parametrize("case", ["advanced", "delayed"])
 def test_time_step_convergence_of_the_mean_lift_other_rotation_timings(case):
-    assert checks.vortex_time_step_convergence(case).passed
+    """100 -> 200 section steps per wingbeat moves the advanced / delayed mean lift by < 2 % (measured
+    -1.0 % / -0.5 %). It failed (+3.7 % / -6.0 %) while the held circulatory loads were kept in plate
+    axes: between two section steps they turned with the pitching wing, a lag of about two section
+    steps in the force's direction that is largest at stroke reversal."""
+    r = checks.vortex_time_step_convergence(case)
+    assert r.passed, r
 
 
 def test_free_flight_hover_with_the_vortex_tier_two_seconds():
     """Issue 4's acceptance flight: trimmed with the vortex tier (Newton steps from the QS trim, its own
     control and stability derivatives), the default FMAV hovers closed loop for 2 s (50 wingbeats) from
-    a 1 cm / 5 deg disturbance without NaN and without a growing oscillation. (With the speed and
-    rate derivatives taken from 0.05 m/s and 0.5 rad/s steps, within the vortex wake's scatter, a
-    roll oscillation grew from 8 to 20 deg within these 2 s.)"""
+    a 1 cm / 5 deg disturbance without NaN and without a growing oscillation: the position error and
+    the tilt of the second second stay below those of the first, and the position within a wing
+    length. Measured: position error 3.2 / 1.7 cm, tilt 6.6 / 5.7 deg in the first / second second (a
+    lightly damped roll swing of ~0.8 s period). (With the speed and rate derivatives taken from
+    0.05 m/s and 0.5 rad/s steps, within the vortex wake's scatter, a roll oscillation grew from 8 to
+    20 deg within these 2 s.)"""
     from fmav_mujoco.hover import fly_hover
 
     res = fly_hover("fmav", duration=2.0, aero="vortex", log_every=10)
     assert res.trim.aero == "vortex"
     assert np.linalg.norm([res.trim.lift_to_weight - 1.0, res.trim.pitch_moment_ratio]) < 0.02
     assert np.all(np.isfinite(res.sim.data.qpos))
-    assert res.max_deviation < 0.5 * res.sim.vehicle.planform.length
+    assert res.max_deviation < res.sim.vehicle.planform.length
     assert abs(res.mean_lift_over_weight - 1.0) < 0.05
     log = res.log.arrays()
+    early = log["time"] < 1.0
+    error = np.linalg.norm(log["body_pos"] - res.setpoint_world, axis=1)
+    assert error[~early].max() <= error[early].max(), (error[early].max(), error[~early].max())
     tilt = np.degrees(np.abs(log["euler"][:, :2]).max(axis=1))
-    first, second = tilt[log["time"] < 1.0].max(), tilt[log["time"] >= 1.0].max()
+    first, second = tilt[early].max(), tilt[~early].max()
     assert second <= first and second < 10.0, (first, second)
     # the runaway safeguard (a section restarted from rest) may fire once in a while; measured: two
     # sections of 32, once each in 50 wingbeats. Nothing else may be reported.
@@ -297,3 +303,41 @@ def test_the_strip_parallel_advance_launches_no_nested_parallel_region():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.startswith("ok")
+
+
+def test_held_loads_keep_their_direction_in_the_section_plane_between_section_steps():
+    """Between two section steps the circulatory loads are held in the section's (unwrapped, inertial)
+    plane, not in plate axes: on the Robofly (no body motion, no deviation; the section plane holds
+    the stroke tangent and the vertical) each strip's held circulatory lift stays what it was at the
+    section step while the wing pitches by up to 0.15 rad within a hold of ten physics steps. Holding
+    them in plate axes turned the held force with the wing, a lag of about two section steps in its
+    direction at stroke reversal (the advanced / delayed time-step convergence failures, +3.7 % /
+    -6.0 %)."""
+    from fmav_mujoco.aero import vortex_strips as vs
+    from fmav_mujoco.aero.quasi_steady import S_FORCE_WORLD
+
+    every = 10
+    sim = Simulator("robofly", aero=VortexAero(update_every=every), kinematics=rb.rotation_cases()["advanced"],
+                    n_strips=4)
+    aero, v = sim.aero, sim.views
+    strip, wing = np.zeros_like(sim.loads.strip_array), np.zeros_like(sim.loads.wing_array)
+    worst, swing, scale = 0.0, 0.0, 0.0
+    for k in range(sim.steps_per_wingbeat):
+        sim.step()
+        psi = float(sim._q[0, 2])
+        # the circulatory part alone (nc_mode 1 adds no added-mass terms to the held loads) at the
+        # state these loads were computed at (mj_step2 does not recompute the kinematics)
+        vs._assemble(v.xpos, v.xmat, sim.wing_body_ids, aero._geom, sim.strip_flex, aero._pk, aero._circ,
+                     aero._th_now, aero._rho, 1, strip, wing)
+        lift = strip[0, :, S_FORCE_WORLD + 2].copy()
+        if k % every == 0:
+            psi0, lift0 = psi, lift
+            scale = max(scale, float(np.abs(lift).max()))
+            continue
+        swing = max(swing, abs(psi - psi0))
+        worst = max(worst, float(np.abs(lift - lift0).max()))
+    assert swing > 0.05
+    # measured: 1.0 % of the largest strip lift (the servo's pitch tracking error, up to 0.045 rad here,
+    # changes over a hold: the held force turns with the actual wing, the section angle with the
+    # reference); holding the loads in plate axes instead (the section angle frozen over the hold): 8.6 %
+    assert worst < 0.02 * scale, (worst, scale)

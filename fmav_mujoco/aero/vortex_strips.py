@@ -19,7 +19,13 @@ Multirate: the sections advance every ``update_every`` physics steps (default: a
 least ``min_steps_per_wingbeat`` = 100 section steps per wingbeat, DESIGN 5), and their circulatory
 loads are held in between; the non-circulatory (added-mass) part is evaluated every physics step.
 The circulatory loads handed to MuJoCo are the running median of the last three section steps, which
-removes the one-step spikes of vortices passing an edge (see :func:`_hold_section_loads`).
+removes the one-step spikes of vortices passing an edge (see :func:`_hold_section_loads`). They are
+held in the section's own (inertial, unwrapped) plane and turned into the plate axes of each physics
+step with the section angle integrated from that step's pitch rate, so a held force keeps its
+direction while the wing pitches under it. (Held in plate axes, it turned with the wing: at stroke
+reversal the Robofly wing pitches by up to 0.15 rad between two section steps at 100 per wingbeat,
+and the mean lift then moved +3.7 % / -6.0 % from 100 to 200 section steps per wingbeat with
+advanced / delayed rotation.)
 
 Coupling (DESIGN 5): with ``coupling="prescribed"`` (default) the sections are driven by the wing
 motion the servos are commanded to follow -- the base body's actual motion plus the *reference*
@@ -27,8 +33,8 @@ joint rates -- and the non-circulatory (added-mass) loads come from the referenc
 the body's acceleration of the previous step, in plate axes ``F_t = m_a thdot v_n``,
 ``F_n = -m_a vdot_n``, ``M = -I_a thddot - m_a v_n v_t`` (m_a = rho pi c^2/4, I_a = rho pi c^4/128 per
 unit span, about mid-chord: the impulse method's added-mass terms). The fluid loads then never feed
-the wing's own velocity or acceleration error back; the servo tracking error (well under a degree)
-is the price. ``coupling="explicit"`` drives the sections with the wing body's own MuJoCo velocity
+the wing's own velocity or acceleration error back; the servo tracking error is the price (the
+Robofly in oil: up to 0.045 rad in pitch). ``coupling="explicit"`` drives the sections with the wing body's own MuJoCo velocity
 and hands the sections' own added-mass impulse rate over (the naive scheme: the actual acceleration,
 one step late), which is unstable when the fluid's added mass exceeds the wing's (the Robofly in oil);
 it exists to show that.
@@ -201,10 +207,12 @@ def _sections_advance(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, 
 
 
 @njit(cache=True, fastmath=False)
-def _assemble(xpos, xmat, wing_body, geom, flex, pk, circ, rho, nc_mode, strip_out, wing_out):
+def _assemble(xpos, xmat, wing_body, geom, flex, pk, circ, th_now, rho, nc_mode, strip_out, wing_out):
     """Section loads to 3-D: per-strip forces at mid-chord, per-wing force and moment about the hinge.
 
-    circ (ns, 3): the held section loads in plate axes (t, n force N/m; moment N m/m, CCW).
+    circ (ns, 3): the held section loads in the section's inertial plane (x, y force N/m; moment
+    N m/m, CCW); th_now (ns, 2): the section angle (rad) of this physics step and its rate, which
+    turn them into the plate axes of now.
     Returns False on a non-finite result.
     """
     n = geom.shape[1]
@@ -221,7 +229,11 @@ def _assemble(xpos, xmat, wing_body, geom, flex, pk, circ, rho, nc_mode, strip_o
             c = g[G_CHORD]
             dr = g[G_WIDTH]
             vt, vn, thd = pk[s, K_VT], pk[s, K_VN], pk[s, K_THD]
-            ft, fn, mm = circ[s, 0], circ[s, 1], circ[s, 2]
+            # held loads (section inertial plane) into the plate axes of now
+            cth, sth = math.cos(th_now[s, 0]), math.sin(th_now[s, 0])
+            ft = cth * circ[s, 0] + sth * circ[s, 1]
+            fn = -sth * circ[s, 0] + cth * circ[s, 1]
+            mm = circ[s, 2]
             if nc_mode == 0:
                 ma = rho * math.pi * 0.25 * c * c
                 ia = rho * math.pi * c * c * c * c / 128.0
@@ -270,11 +282,12 @@ def _median3(a, b, c):
 
 
 @njit(cache=True, fastmath=False)
-def _hold_section_loads(rows, kin_mid_th, nc_mode, raw, count, circ):
-    """Section outputs (inertial plane) to plate axes at the mid-step chord angle; the added-mass
-    impulse rate is included only for the explicit scheme. Returns the first failing section or -1.
+def _hold_section_loads(rows, nc_mode, raw, count, circ):
+    """Section outputs to the held loads, in the section's inertial plane (x, y force N/m; moment
+    N m/m, CCW); the added-mass impulse rate is included only for the explicit scheme. Returns the
+    first failing section or -1.
 
-    raw (ns, 3, 3): the last three section steps' plate-axes loads; circ gets their running median
+    raw (ns, 3, 3): the last three section steps' loads; circ gets their running median
     (each component). A free vortex passing an edge makes the Kutta condition shed one very strong
     vortex for a single step, and the impulse derivative spikes for that step only (up to ~100 times
     the dynamic pressure); the median removes one-step spikes, passes anything lasting two steps or
@@ -293,9 +306,8 @@ def _hold_section_loads(rows, kin_mid_th, nc_mode, raw, count, circ):
             fx += rows[s, vk.O_FX_NC]
             fy += rows[s, vk.O_FY_NC]
             m += rows[s, vk.O_M_NC]
-        c, sn = math.cos(kin_mid_th[s]), math.sin(kin_mid_th[s])
-        raw[s, slot, 0] = c * fx + sn * fy
-        raw[s, slot, 1] = -sn * fx + c * fy
+        raw[s, slot, 0] = fx
+        raw[s, slot, 1] = fy
         raw[s, slot, 2] = m
         for j in range(3):
             if count < 2:
@@ -307,13 +319,15 @@ def _hold_section_loads(rows, kin_mid_th, nc_mode, raw, count, circ):
 
 @njit(cache=True, fastmath=False)
 def vortex_strip_step(xpos, xmat, cvel, xaxis, qvel, qacc, subtree_com, jnt, dof, qd_ref, qdd_ref, wing_body,
-                      base_body, base_dof, root_body, wind, geom, rho, acc, flex, advance, dt_sec, nc_mode, pk, th_mid,
+                      base_body, base_dof, root_body, wind, geom, rho, acc, flex, advance, dt_sec, dt, nc_mode, pk, th_now,
                       prm, st, z, gam, edge, work, rbuf, taken, kin0, kin1, rows, raw, n_advanced, circ, shed_limit,
                       restarts, strip_out, wing_out, status):
     """One physics step of the vortex tier (one numba call; the section advance is parallel).
 
     advance: whether the sections take a section step of dt_sec now (else the held circulatory
-    loads are reused); n_advanced: section steps taken so far (0: the first one starts from rest).
+    loads are reused, and th_now, the section angle the held loads are turned with, advances by the
+    trapezoidal rule over the physics step dt); n_advanced: section steps taken so far (0: the first
+    one starts from rest).
     status[0] = the first failing section (-1 if none), status[1] = its error code.
     Returns False on any failure.
     """
@@ -325,16 +339,21 @@ def vortex_strip_step(xpos, xmat, cvel, xaxis, qvel, qacc, subtree_com, jnt, dof
     if advance:
         started = n_advanced > 0
         _advance_plate(pk, kin0, kin1, dt_sec, started)
-        for s in range(pk.shape[0]):
-            th_mid[s] = 0.5 * (kin0[s, 2] + kin1[s, 2]) if started else kin1[s, 2]
         _sections_advance(prm, st, z, gam, edge, kin0, kin1, dt_sec, work, rbuf, taken, rows, started, shed_limit,
                           restarts)
-        bad = _hold_section_loads(rows, th_mid, nc_mode, raw, n_advanced, circ)
+        bad = _hold_section_loads(rows, nc_mode, raw, n_advanced, circ)
         if bad >= 0:
             status[0] = bad
             status[1] = int(rows[bad, vk.O_ERR])
             return False
-    return _assemble(xpos, xmat, wing_body, geom, flex, pk, circ, rho, nc_mode, strip_out, wing_out)
+        for s in range(pk.shape[0]):
+            th_now[s, 0] = kin1[s, 2]
+            th_now[s, 1] = pk[s, K_THD]
+    else:
+        for s in range(pk.shape[0]):
+            th_now[s, 0] += 0.5 * dt * (th_now[s, 1] + pk[s, K_THD])
+            th_now[s, 1] = pk[s, K_THD]
+    return _assemble(xpos, xmat, wing_body, geom, flex, pk, circ, th_now, rho, nc_mode, strip_out, wing_out)
 
 
 @njit(cache=True, fastmath=False)
@@ -400,21 +419,21 @@ class VortexAero:
             ========================  ==========  ===========  ==========  ===============
             lev, lesp_crit            advanced    symmetric    delayed     FMAV
             ========================  ==========  ===========  ==========  ===============
-            kutta                     +3.7/+1.1   +0.1/+6.2    -6.0/-7.0   -0.0 / +13.1 %
-            lesp, sin(13.5 deg)       +2.6/+0.3   -1.3/+0.4    -1.2/-1.4   +5.5 / -1.4 %
-            lesp, 0.15                +3.0/-1.0   +0.2/-1.9    -2.5/+2.1   +2.2 / +0.9 %
-            lesp, 0.30                +3.2/+1.0   -0.4/-2.0    -0.5/-0.5   +2.7 / +2.5 %
+            kutta                     -0.9/-1.4   +0.6/+4.9    -0.5/+0.4   -0.4 / +12.1 %
+            lesp, sin(13.5 deg)       -0.5/-1.6   -1.0/-2.1    +0.6/-1.5   +4.5 / -1.6 %
+            lesp, 0.15                -0.7/-2.1   -0.6/-2.8    +1.4/+6.3   +0.4 / +0.2 %
+            lesp, 0.30                +0.4/-0.7   -1.8/-2.2    +0.1/-0.4   +1.1 / -0.8 %
             ========================  ==========  ===========  ==========  ===============
 
-            Gating (sin(13.5 deg): the Dickinson & Goetz stall angle) removes most of the fine-step
-            drift of the always-shedding tier, but no choice meets a 2 % bar from 100 to 200 steps
-            in every case: 100 steps per wingbeat is too coarse for the gated leading edge on the
-            FMAV. With sin(13.5 deg) the translating Robofly wing gives C_L 1.74 over 2-3 chords
-            (always-shedding: 1.95; Dickinson's fit 1.80) and 99 steps per wingbeat mean C_L 2.28 /
-            2.10 / 1.63 for advanced / symmetric / delayed rotation. At 400 steps per wingbeat the
-            FMAV's three innermost strips run below the sections' ``lag``; the FMAV column's 400-step
-            values are measured with it (without: +13.0, -0.3, +1.4, +0.6 %; the 0.30 row's move to
-            +2.5 % from the change on those three strips shows how sensitive these means are).
+            From 100 to 200 steps every row but sin(13.5 deg) (the Dickinson & Goetz stall angle;
+            the FMAV +4.5 %) stays within 2 % in every case. Beyond 200 steps only lesp 0.30
+            comes close (-2.2 % symmetric); the always-shedding default drifts +4.9 % (Robofly
+            symmetric) and +12.1 % (FMAV), mostly the ``drop`` threshold below. With sin(13.5 deg)
+            the translating Robofly wing gives C_L 1.74 over 2-3 chords (always-shedding: 1.95;
+            Dickinson's fit 1.80) and 99 steps per wingbeat mean C_L 2.41 / 2.13 / 1.58 for advanced
+            / symmetric / delayed rotation (always-shedding: 2.31 / 1.95 / 1.25). At 400 steps per
+            wingbeat the FMAV's three innermost strips run below the sections' ``lag``; the FMAV
+            column's 400-step values are measured with it.
         wake_wingbeats: per section, the vortex budget as a length of wake history: the hard cap of
             the amalgamation is the number of vortices the section sheds in this many wingbeats (two per
             section step, one with ``lev="none"``), so the wake kept, in time, does not depend on the
@@ -437,20 +456,23 @@ class VortexAero:
             weaker than ``drop * u_ref * chord`` are removed. Known defect: a fixed strength threshold
             is not step-consistent (every vortex carries circulation ~ the step, so finer steps remove
             more of the wake, young vortices included): with trailing-edge shedding only the Robofly
-            mean lift moves -2.7 % / -7.8 % from 100 to 200 / 500 section steps per wingbeat, against
-            -0.5 % / -0.9 % with drop = 0; the clamped FMAV's moves -0.04 % from 100 to 200 and +13.1 %
-            from 200 to 400. A threshold scaled with the step is no cure (measured while the sections' guard
-            still exempted each sheet's newest vortex): FMAV +1.0 % / +2.3 %, Robofly 100 -> 200
-            symmetric +3.1 % (fixed: +1.2 %), advanced +5.2 % (+4.1 %), delayed -2.0 % (-6.3 %). It
-            stays on because it also keeps the hovering strips' amalgamation from building strong
-            vortices: with drop = 0 the clamped FMAV restarts sections 1 / 7 / 21 times at 100 / 200 / 400
-            steps per wingbeat (never with it), and the 2 s free flight restarted them 14 times (5 in
-            one section) against once with it (with the former guard).
+            mean lift moves -2.7 % / -7.7 % from 100 to 200 / 500 section steps per wingbeat, against
+            -0.3 % / -0.7 % with drop = 0; the clamped FMAV's moves -0.4 % from 100 to 200 and +12.1 %
+            from 200 to 400. Scaling the threshold with the step trades one for the other (measured
+            100 -> 200 on the Robofly advanced / symmetric / delayed, 100 -> 200 -> 400 on the FMAV):
+            with the section step, +0.6 / +2.8 / +6.9 % and -0.0 / +1.9 %; with the sub-step (so
+            with a vortex's own circulation), +1.6 / +1.9 / +4.2 % and -0.3 / +2.2 %; fixed (the
+            default) -0.9 / +0.6 / -0.5 % and -0.4 / +12.1 %; with drop = 0 the Robofly symmetric /
+            delayed move +0.8 / +2.6 %. It stays on because it also keeps the hovering strips'
+            amalgamation from building strong vortices: with drop = 0 the clamped FMAV restarted
+            sections 1 / 7 / 21 times at 100 / 200 / 400 steps per wingbeat (never with it), and the
+            2 s free flight restarted them 14 times (5 in one section) against once with it
+            (measured with the former guard).
         core: vortex core radius, fraction of the local chord; None: the 2-D section's default for the
-            scheme (0.025 with "euler": the Robofly symmetric-rotation mean lift changes by +0.1 % /
-            +6.2 % from 99 to 198 / 496 section steps per wingbeat, 10-wingbeat means; with the former
-            guard +1.2 % / +7.7 % to 198 / 331, and with a 0.05 core +2.2 % / +9.2 %; 0.0125 with
-            "rk2").
+            scheme (0.025 with "euler": the Robofly symmetric-rotation mean lift changes by +0.6 % /
+            +4.9 % from 99 to 198 / 496 section steps per wingbeat, 10-wingbeat means; before the held
+            loads kept their direction, with the former guard, +1.2 % / +7.7 % to 198 / 331, and with a
+            0.05 core +2.2 % / +9.2 %; 0.0125 with "rk2").
         eps_z, guard, capture, scheme, lag: as :class:`~fmav_mujoco.aero.vortex2d.VortexSection`. The
             lag (in the strip's c / u_ref) acts only where a strip's section step is finer than it:
             at 100 section steps per wingbeat the strips step 0.03-0.6 c / u_ref, so the Robofly and
@@ -532,7 +554,7 @@ class VortexAero:
         self.n_sections = ns
         self._acc = np.zeros((nw, 6))
         self._pk = np.zeros((ns, N_KIN))
-        self._th_mid = np.zeros(ns)
+        self._th_now = np.zeros((ns, 2))
         self._circ = np.zeros((ns, 3))
         self._raw = np.zeros((ns, 3, 3))
         self._kin0 = np.zeros((ns, 6))
@@ -612,6 +634,7 @@ class VortexAero:
         self._count = 0
         self._n_advanced = 0
         self._raw[:] = 0.0
+        self._th_now[:] = 0.0
         self.restarts[:] = 0
 
     @property
@@ -625,8 +648,8 @@ class VortexAero:
         ok = vortex_strip_step(v.xpos, v.xmat, v.cvel, v.xaxis, v.qvel, v.qacc, v.subtree_com, sim.wing_joint_ids,
                                sim.wing_dof_ids, sim.reference_qd, sim.reference_qdd, sim.wing_body_ids,
                                sim.base_body_id, sim.base_dof, sim.root_body_id, sim.wind_world, self._geom,
-                               self._rho, self._acc, sim.strip_flex, advance, self.dt_section, self._nc_mode,
-                               self._pk, self._th_mid, self._prm, self._st, self._z, self._gam, self._edge,
+                               self._rho, self._acc, sim.strip_flex, advance, self.dt_section, sim.dt, self._nc_mode,
+                               self._pk, self._th_now, self._prm, self._st, self._z, self._gam, self._edge,
                                self._work, self._rbuf, self._taken, self._kin0, self._kin1, self.rows, self._raw,
                                self._n_advanced, self._circ, self.shed_limit, self.restarts, sim.loads.strip_array,
                                sim.loads.wing_array, self._status)

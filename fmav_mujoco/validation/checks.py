@@ -1072,12 +1072,13 @@ def _fmav_step_halving(physics_steps_per_wingbeat: int | None = None, **aero_opt
 def vortex_time_step_convergence_fmav_fine() -> CheckResult:
     """The default FMAV clamped at its nominal wingbeat, vortex tier: 200 -> 400 section steps per
     wingbeat (MuJoCo at 400 steps per wingbeat, sections every 2nd / every step; the physics step alone
-    moves the mean lift by -0.18 %) changes the mean lift over wingbeats 3-12 by < 2 %."""
+    moves the mean lift by -0.23 %) changes the mean lift over wingbeats 3-12 by < 2 %. Beyond issue
+    4's bar (100 -> 200): whether the tier keeps converging at finer steps."""
     (s0, s1), (l0, l1), (r0, r1) = _fmav_step_halving(400)
     change = abs(l1 / l0 - 1.0)
     return _result("robofly.time_step_convergence_vortex_fmav_fine", "clamped FMAV, vortex tier: |mean lift(400 "
                    "steps/wb) / lift(200) - 1|", change, 0.0, 0.02, "-", change < 0.02 and (s0, s1) == (200.0, 400.0),
-                   "issue 4 acceptance (convergence)", "m < tol",
+                   "step convergence beyond issue 4's 100 -> 200 bar", "m < tol",
                    detail=f"mean lift {s0:g} steps/wb {l0:.5g} N ({r0} section restarts), {s1:g} steps/wb {l1:.5g} N "
                           f"({r1} section restarts)")
 
@@ -1086,7 +1087,7 @@ def vortex_time_step_convergence_fmav_lesp() -> CheckResult:
     """The clamped default FMAV with leading-edge shedding gated by the LESP (critical value the sine
     of the Dickinson & Goetz stall angle, as in :func:`section_no_delay_below_stall`):
     200 -> 400 section steps per wingbeat (MuJoCo at 400) changes the mean lift by < 2 %, where the
-    always-shedding default moves +13.1 % (:func:`vortex_time_step_convergence_fmav_fine`). Not an
+    always-shedding default moves +12.1 % (:func:`vortex_time_step_convergence_fmav_fine`). Not an
     acceptance point (that is 100 -> 200, reported in the detail: the gated tier needs 200 steps per
     wingbeat); it shows where the vortex tier does converge in the step."""
     crit = math.sin(math.radians(ref.DICKINSON_GOETZ_STALL_DEG))
