@@ -231,7 +231,7 @@ def test_lesp_gated_tier_converges_from_200_to_400_steps_on_the_default_fmav():
 @pytest.mark.parametrize("case", ["advanced", "delayed"])
 def test_time_step_convergence_of_the_mean_lift_other_rotation_timings(case):
     """100 -> 200 section steps per wingbeat moves the advanced / delayed mean lift by < 2 % (measured
-    -1.0 % / -0.5 %). It failed (+3.7 % / -6.0 %) while the held circulatory loads were kept in plate
+    -0.9 % / -0.5 %). It failed (+3.7 % / -6.0 %) while the held circulatory loads were kept in plate
     axes: between two section steps they turned with the pitching wing, a lag of about two section
     steps in the force's direction that is largest at stroke reversal."""
     r = checks.vortex_time_step_convergence(case)
@@ -244,9 +244,12 @@ def test_free_flight_hover_with_the_vortex_tier_two_seconds():
     a 1 cm / 5 deg disturbance without NaN and without a growing oscillation: the position error and
     the tilt of the second second stay below those of the first, and the position within a wing
     length. Measured: position error 3.2 / 1.7 cm, tilt 6.6 / 5.7 deg in the first / second second (a
-    lightly damped roll swing of ~0.8 s period). (With the speed and rate derivatives taken from
-    0.05 m/s and 0.5 rad/s steps, within the vortex wake's scatter, a roll oscillation grew from 8 to
-    20 deg within these 2 s.)"""
+    lightly damped roll swing of ~0.8 s period). The position bound was half a wing length (3 cm)
+    while the held circulatory loads still turned with the pitching wing (the flight then stayed
+    within 1.7 cm, tilt 3.7 deg); with the corrected loads the re-trimmed flight reaches 3.2 cm, and
+    the decay of error and tilt is what shows it is not an instability. (With the speed and rate
+    derivatives taken from 0.05 m/s and 0.5 rad/s steps, within the vortex wake's scatter, a roll
+    oscillation grew from 8 to 20 deg within these 2 s.)"""
     from fmav_mujoco.hover import fly_hover
 
     res = fly_hover("fmav", duration=2.0, aero="vortex", log_every=10)

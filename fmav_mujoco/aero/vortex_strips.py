@@ -426,9 +426,10 @@ class VortexAero:
             ========================  ==========  ===========  ==========  ===============
 
             From 100 to 200 steps every row but sin(13.5 deg) (the Dickinson & Goetz stall angle;
-            the FMAV +4.5 %) stays within 2 % in every case. Beyond 200 steps only lesp 0.30
-            comes close (-2.2 % symmetric); the always-shedding default drifts +4.9 % (Robofly
-            symmetric) and +12.1 % (FMAV), mostly the ``drop`` threshold below. With sin(13.5 deg)
+            the FMAV +4.5 %) stays within 2 % in every case. Beyond 200 steps sin(13.5 deg)
+            (worst -2.1 %) and 0.30 (worst -2.2 %) stay close to 2 %, 0.15 moves +6.3 % (delayed),
+            and the always-shedding default +4.9 % (Robofly symmetric) and +12.1 % (FMAV), mostly
+            the ``drop`` threshold below. With sin(13.5 deg)
             the translating Robofly wing gives C_L 1.74 over 2-3 chords (always-shedding: 1.95;
             Dickinson's fit 1.80) and 99 steps per wingbeat mean C_L 2.41 / 2.13 / 1.58 for advanced
             / symmetric / delayed rotation (always-shedding: 2.31 / 1.95 / 1.25). At 400 steps per
