@@ -464,7 +464,10 @@ class VortexAero:
             with the section step, +0.6 / +2.8 / +6.9 % and -0.0 / +1.9 %; with the sub-step (so
             with a vortex's own circulation), +1.6 / +1.9 / +4.2 % and -0.3 / +2.2 %; fixed (the
             default) -0.9 / +0.6 / -0.5 % and -0.4 / +12.1 %; with drop = 0 the Robofly symmetric /
-            delayed move +0.8 / +2.6 %. It stays on because it also keeps the hovering strips'
+            delayed move +0.8 / +2.6 %. A threshold at 5 % of each vortex's own circulation at birth
+            (a prototype, not in this code) gives -0.8 / +1.4 / +0.7 % and -1.8 / +3.1 %, and -0.4 /
+            -0.8 % with trailing-edge shedding only, but keeps ~250 vortices per strip instead of
+            ~140 and runs the FMAV at 5.1-5.7 instead of 10-13 wingbeats per second. It stays on because it also keeps the hovering strips'
             amalgamation from building strong vortices: with drop = 0 the clamped FMAV restarted
             sections 1 / 7 / 21 times at 100 / 200 / 400 steps per wingbeat (never with it), and the
             2 s free flight restarted them 14 times (5 in one section) against once with it
