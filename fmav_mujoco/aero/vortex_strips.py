@@ -34,10 +34,10 @@ the body's acceleration of the previous step, in plate axes ``F_t = m_a thdot v_
 ``F_n = -m_a vdot_n``, ``M = -I_a thddot - m_a v_n v_t`` (m_a = rho pi c^2/4, I_a = rho pi c^4/128 per
 unit span, about mid-chord: the impulse method's added-mass terms). The fluid loads then never feed
 the wing's own velocity or acceleration error back; the servo tracking error is the price (the
-Robofly in oil: up to 0.045 rad in pitch). ``coupling="explicit"`` drives the sections with the wing body's own MuJoCo velocity
-and hands the sections' own added-mass impulse rate over (the naive scheme: the actual acceleration,
-one step late), which is unstable when the fluid's added mass exceeds the wing's (the Robofly in oil);
-it exists to show that.
+Robofly in oil: up to 0.045 rad in pitch). ``coupling="explicit"`` drives the sections with the wing
+body's own MuJoCo velocity and hands the sections' own added-mass impulse rate over (the naive
+scheme: the actual acceleration, one step late), which is unstable when the fluid's added mass
+exceeds the wing's (the Robofly in oil); it exists to show that.
 
 Loads go to the same per-strip and per-wing arrays as the quasi-steady tier (N, N m about the
 hinge, world and wing frames); each strip's force acts at its mid-chord point together with the
@@ -319,9 +319,9 @@ def _hold_section_loads(rows, nc_mode, raw, count, circ):
 
 @njit(cache=True, fastmath=False)
 def vortex_strip_step(xpos, xmat, cvel, xaxis, qvel, qacc, subtree_com, jnt, dof, qd_ref, qdd_ref, wing_body,
-                      base_body, base_dof, root_body, wind, geom, rho, acc, flex, advance, dt_sec, dt, nc_mode, pk, th_now,
-                      prm, st, z, gam, edge, work, rbuf, taken, kin0, kin1, rows, raw, n_advanced, circ, shed_limit,
-                      restarts, strip_out, wing_out, status):
+                      base_body, base_dof, root_body, wind, geom, rho, acc, flex, advance, dt_sec, dt, nc_mode, pk,
+                      th_now, prm, st, z, gam, edge, work, rbuf, taken, kin0, kin1, rows, raw, n_advanced, circ,
+                      shed_limit, restarts, strip_out, wing_out, status):
     """One physics step of the vortex tier (one numba call; the section advance is parallel).
 
     advance: whether the sections take a section step of dt_sec now (else the held circulatory
@@ -467,11 +467,11 @@ class VortexAero:
             delayed move +0.8 / +2.6 %. A threshold at 5 % of each vortex's own circulation at birth
             (a prototype, not in this code) gives -0.8 / +1.4 / +0.7 % and -1.8 / +3.1 %, and -0.4 /
             -0.8 % with trailing-edge shedding only, but keeps ~250 vortices per strip instead of
-            ~140 and runs the FMAV at 5.1-5.7 instead of 10-13 wingbeats per second. It stays on because it also keeps the hovering strips'
-            amalgamation from building strong vortices: with drop = 0 the clamped FMAV restarted
-            sections 1 / 7 / 21 times at 100 / 200 / 400 steps per wingbeat (never with it), and the
-            2 s free flight restarted them 14 times (5 in one section) against once with it
-            (measured with the former guard).
+            ~140 and runs the FMAV at 5.1-5.7 instead of 10-13 wingbeats per second. It stays on
+            because it also keeps the hovering strips' amalgamation from building strong vortices:
+            with drop = 0 the clamped FMAV restarted sections 1 / 7 / 21 times at 100 / 200 / 400
+            steps per wingbeat (never with it), and the 2 s free flight restarted them 14 times (5 in
+            one section) against once with it (measured with the former guard).
         core: vortex core radius, fraction of the local chord; None: the 2-D section's default for the
             scheme (0.025 with "euler": the Robofly symmetric-rotation mean lift changes by +0.6 % /
             +4.9 % from 99 to 198 / 496 section steps per wingbeat, 10-wingbeat means; before the held
