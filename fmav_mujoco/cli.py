@@ -112,6 +112,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
              if value is not None}
     if args.suite != "hover-wake-ensemble" and merge:
         raise ValueError(f"--merge-* options apply to the hover-wake-ensemble suite only, not to {args.suite!r}")
+    if args.suite != "hover-wake-ensemble" and (args.managed is not None or args.no_shipped_data):
+        raise ValueError(f"--managed and --no-shipped-data apply to the hover-wake-ensemble suite only, not to "
+                         f"{args.suite!r}")
     if args.suite == "all":
         from .validation.report import format_value, write_report
 
@@ -152,13 +155,15 @@ def cmd_validate(args: argparse.Namespace) -> int:
         _print(f"wrote {path}")
         return 0
     if args.suite == "hover-wake-ensemble":
-        from .validation.hover_wake_ensemble import run_ensemble
+        from .validation.hover_wake_ensemble import DATA_DIR, run_ensemble
 
         s, paths = run_ensemble(args.out_dir, timing=args.timing, n_pairs=args.pairs, cycles=args.cycles,
-                                workers=args.workers, merge=merge, progress=_print)
+                                workers=args.workers, merge=merge, progress=_print, n_managed=args.managed,
+                                data_dirs=() if args.no_shipped_data else (DATA_DIR,))
         _print(_table([("complete pairs", f"{s.pairs} (diverged: {s.diverged or 'none'})"),
-                       ("mean C_L managed / unmanaged", f"{s.managed.mean():.4f} / {s.unmanaged.mean():.4f}"
-                        if s.pairs else "-"),
+                       ("managed runs alone", str(s.managed_only)),
+                       ("mean C_L managed / unmanaged", f"{s.mean_managed:.4f} ({s.n_managed} runs) / "
+                        f"{s.mean_unmanaged:.4f} ({s.n_unmanaged} runs)" if s.pairs else "-"),
                        ("lift change of the ensemble mean", f"{100 * s.change:+.2f} % +- {100 * s.standard_error:.2f} %"
                         " (1 SE)"),
                        ("drag change of the ensemble mean", f"{100 * s.drag_change:+.2f} % +- "
@@ -278,8 +283,13 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--quick", action="store_true", help="all: the cheap checks and figures only (seconds)")
     v.add_argument("--strict", action="store_true", help="all: exit with status 1 if any check fails; "
                    "hover-wake-ensemble: unless the verdict is pass")
-    v.add_argument("--pairs", type=int, default=70, help="hover-wake-ensemble: members (default 70, ~3 min of one "
-                   "core each)")
+    v.add_argument("--pairs", type=int, default=70, help="hover-wake-ensemble: members with both runs (default 70, "
+                   "~3 min of one core each)")
+    v.add_argument("--managed", type=int, default=None, metavar="N", help="hover-wake-ensemble: members with a "
+                   "managed run (default --pairs); those beyond --pairs run it alone (4-30 s each), which shrinks "
+                   "the error at a fraction of a pair's cost")
+    v.add_argument("--no-shipped-data", action="store_true", help="hover-wake-ensemble: ignore the members "
+                   "shipped with the package (run or resume from --out-dir alone)")
     v.add_argument("--workers", type=int, default=1, help="hover-wake-ensemble: worker processes (default 1)")
     v.add_argument("--timing", default="advanced", choices=["advanced", "symmetric", "delayed"],
                    help="hover-wake-ensemble: rotation timing (default advanced)")
@@ -289,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
                              ("near", float, "protected distance from the plate and stroke, chords"),
                              ("gamma-max", float, "strength cap of a merged vortex, u_ref c")):
         v.add_argument(f"--merge-{name}", type=kind, default=None, help=f"hover-wake-ensemble: merge variant, "
-                       f"{what} (default: the check's); re-uses the unmanaged runs stored in --out-dir")
+                       f"{what} (default: the check's); re-uses the stored unmanaged runs")
     v.set_defaults(func=cmd_validate)
     x = sub.add_parser("experiment", help="scripted experiments")
     x.add_argument("name", choices=["inertia-vs-aero"], help="inertia-vs-aero: the seed's Figure 6")

@@ -3,6 +3,7 @@ resumption, parallel members, CLI."""
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -41,13 +42,53 @@ def test_summary_statistics_follow_from_the_members():
     assert s.pairs == 30 and s.diverged == [30, 31]
     np.testing.assert_array_equal(s.managed, m)
     assert s.change == pytest.approx(m.mean() / u.mean() - 1.0, rel=1e-12)
-    # delta method for a ratio of independent means
+    # with both arms over the same members the delta method is the SE of the mean of the paired
+    # relative differences m/M - u/U, times the ratio
     r = m.mean() / u.mean()
-    se = r * math.sqrt(m.var(ddof=1) / (30 * m.mean() ** 2) + u.var(ddof=1) / (30 * u.mean() ** 2))
+    se = r * np.std(m / m.mean() - u / u.mean(), ddof=1) / math.sqrt(30)
     assert s.standard_error == pytest.approx(se, rel=1e-12)
     assert s.peak_managed_above == 10
     assert s.drag_change == pytest.approx(0.0, abs=1e-15) and s.drag_standard_error == 0.0
     assert s.verdict == hwe.verdict(s.change, s.standard_error)
+
+
+def test_managed_runs_alone_join_the_managed_arm():
+    """Members beyond the pairs carry a managed run only: they enter the managed mean and shrink its
+    variance term, the unmanaged arm and the pair statistics stay those of the pairs."""
+    rng = np.random.default_rng(11)
+    m = 0.75 + 0.05 * rng.standard_normal(80)
+    u = 0.77 + 0.06 * rng.standard_normal(20)
+    members = [_member(k, m[k], u[k]) for k in range(20)]
+    members += [{"k": k, "managed": [m[k], 5.0, 1.0, 400]} for k in range(20, 80)]
+    s = hwe.summarise(members)
+    assert (s.pairs, s.managed_only, s.n_managed, s.n_unmanaged) == (20, 60, 80, 20)
+    assert s.change == pytest.approx(m.mean() / u.mean() - 1.0, rel=1e-12)
+    assert s.mean_managed == pytest.approx(m.mean()) and s.mean_unmanaged == pytest.approx(u.mean())
+    cov = np.cov(m[:20], u[:20])[0, 1]
+    var = (m.var(ddof=1) / (80 * m.mean() ** 2) + u.var(ddof=1) / (20 * u.mean() ** 2)
+           - 2 * 20 * cov / (80 * 20 * m.mean() * u.mean()))
+    assert s.standard_error == pytest.approx(m.mean() / u.mean() * math.sqrt(var), rel=1e-12)
+    assert s.managed.size == s.unmanaged.size == 20
+
+
+@pytest.mark.parametrize("n_m, n_u, rho", [(40, 40, 0.0), (40, 40, 0.6), (160, 40, 0.6), (120, 30, -0.4)])
+def test_the_95_percent_interval_covers_the_true_change(n_m, n_u, rho):
+    """Monte Carlo: ensembles drawn with a known change (-2 %), pair correlation rho and arms of
+    unequal size; the interval change +- 1.96 SE must hold the truth in 95 % of them (binomial 3 SD
+    over 1500 draws: +-1.7 %)."""
+    rng = np.random.default_rng(3)
+    true_m, true_u, sd = 0.735, 0.75, 0.065
+    hits = 0
+    draws = 1500
+    for _ in range(draws):
+        z1, z2 = rng.standard_normal((2, n_m))
+        m = true_m + sd * z1
+        u = true_u + sd * (rho * z1[:n_u] + math.sqrt(1 - rho**2) * z2[:n_u])
+        members = [_member(k, m[k], u[k]) for k in range(n_u)] + [{"k": k, "managed": [m[k], 1.0, 1.0, 1]}
+                                                                 for k in range(n_u, n_m)]
+        s = hwe.summarise(members)
+        hits += abs(s.change - (true_m / true_u - 1.0)) < hwe.Z95 * s.standard_error
+    assert abs(hits / draws - 0.95) < 0.017, hits / draws
 
 
 def test_a_drag_change_fails_the_verdict_even_if_lift_passes():
@@ -87,6 +128,9 @@ def test_the_ensemble_resumes_and_its_first_member_is_the_plain_pair(tmp_path):
     assert first["managed"][0] == pytest.approx(cl_m[150:].mean(), rel=1e-12)
     assert first["unmanaged"][0] == pytest.approx(cl_f[150:].mean(), rel=1e-12)
     assert first["managed"][1] == pytest.approx(np.abs(cl_m[150:]).max(), rel=1e-12)
+    per_cycle = cl_m.reshape(3, 150).mean(axis=1)
+    assert first["managed_cycles"]["lift"] == pytest.approx(per_cycle.tolist(), rel=1e-5)
+    assert len(first["unmanaged_cycles"]["drag"]) == 3
     second = next(r for r in recs if r["k"] == 1)
     assert second["unmanaged"][0] != first["unmanaged"][0]
     # the in-process check function gives the same members
@@ -114,6 +158,7 @@ def test_cli_job_prints_the_verdict(tmp_path, capsys):
     assert len(members) == 2
     expected = 0 if hwe.summarise(members).verdict == "pass" else 1
     assert f"verdict (95 % interval vs the 3 % bar)  {hwe.summarise(members).verdict}" in out
+    assert re.search(r"managed runs alone +0\n", out)
     assert cli.main(["validate", "hover-wake-ensemble", "--pairs", "2", "--cycles", "2", "--out-dir", str(tmp_path),
                      "--strict"]) == expected  # resumed: nothing to run
 
@@ -210,6 +255,64 @@ def test_reuse_comes_from_any_variant_of_the_same_setup_and_model_only(tmp_path)
     assert "1 stored member(s)" in said[0] and "ignored" in said[0] and "1 to run" in said[1]
 
 
-def test_merge_options_belong_to_the_ensemble_suite(capsys):
-    assert cli.main(["validate", "beam", "--merge-limit", "600"]) == 2
+@pytest.mark.parametrize("option", [["--merge-limit", "600"], ["--managed", "9"], ["--no-shipped-data"]])
+def test_ensemble_options_belong_to_the_ensemble_suite(capsys, option):
+    assert cli.main(["validate", "beam", *option]) == 2
     assert "apply to the hover-wake-ensemble suite only" in capsys.readouterr().err
+
+
+def test_managed_runs_alone_are_completed_into_pairs_later(tmp_path):
+    """--managed beyond --pairs: the extra member runs its managed run alone; asking for it as a pair
+    later runs only its unmanaged run, and the completed record equals a full member's."""
+    s, (path, _) = hwe.run_ensemble(tmp_path, n_pairs=2, n_managed=3, cycles=2, steps_per_cycle=40)
+    assert (s.pairs, s.managed_only) == (2, 1)
+    alone = next(r for r in hwe.load_members(path) if r["k"] == 2)
+    assert alone["managed"] and "unmanaged" not in alone
+    said = []
+    s, _ = hwe.run_ensemble(tmp_path, n_pairs=3, cycles=2, steps_per_cycle=40, progress=said.append)
+    assert "1 to run" in said[0] and "1 unmanaged runs" in said[0] and (s.pairs, s.managed_only) == (3, 0)
+    done = hwe.stored_members(tmp_path, "advanced", 2, 40, data_dirs=())[0][2]
+    full = hwe.run_member("advanced", 2, 2, 40)
+    assert done["managed"] == full["managed"] == alone["managed"] and done["unmanaged"] == full["unmanaged"]
+    with pytest.raises(ValueError, match="n_managed"):
+        hwe.run_ensemble(tmp_path, n_pairs=3, n_managed=2, cycles=2, steps_per_cycle=40)
+
+
+def test_members_in_a_data_dir_are_resumed_and_new_ones_go_to_the_out_dir(tmp_path):
+    data, out = tmp_path / "data", tmp_path / "out"
+    _, (shipped, _) = hwe.run_ensemble(data, n_pairs=2, cycles=2, steps_per_cycle=40, data_dirs=())
+    said = []
+    s, (path, _) = hwe.run_ensemble(out, n_pairs=3, cycles=2, steps_per_cycle=40, data_dirs=(data,),
+                                    progress=said.append)
+    assert "2 members stored" in said[0] and "1 to run" in said[0] and s.pairs == 3
+    assert [r["k"] for r in hwe.load_members(path)] == [2] and len(hwe.load_members(shipped)) == 2
+    said.clear()
+    hwe.run_ensemble(out, n_pairs=3, cycles=2, steps_per_cycle=40, data_dirs=(), progress=said.append)
+    assert "2 to run" in said[0]  # without the data dir only k = 2 is stored
+
+
+def test_shipped_members_reproduce_on_this_machine():
+    """The members shipped in validation/ensemble_data are this model's: where the machine gives the
+    same fingerprint, re-running the first and the last member's managed run gives the stored numbers
+    to the last bit (the unmanaged runs, 2.5 min each, are covered by the fingerprint)."""
+    members, _ = hwe.stored_members(hwe.DATA_DIR, "advanced", 20, 150, data_dirs=())
+    if not members:
+        pytest.skip(f"no shipped member under this machine's fingerprint {hwe.model_fingerprint('advanced')}")
+    with_managed = sorted(k for k, r in members.items() if r.get("managed"))
+    for k in (with_managed[0], with_managed[-1]):
+        here = hwe.run_member("advanced", k, 20, 150, with_unmanaged=False)
+        assert here["managed"] == members[k]["managed"], k
+
+
+def test_a_record_is_resumed_only_under_the_merge_settings_it_ran_with(tmp_path):
+    """Records carry all four merge settings: one whose settings are not the check's (say, written
+    before the check's merge changed) is not taken for the check's merge."""
+    fp = hwe.model_fingerprint("advanced")
+    path = hwe.member_path(tmp_path, "advanced", 2, 40)
+    good = {**_member(0, 0.7, 0.71), "model": fp, "settings": hwe.merge_settings()}
+    stale = {**_member(1, 0.7, 0.71), "model": fp, "settings": {**hwe.merge_settings(), "gamma_max": 9.0}}
+    path.write_text(json.dumps(good) + "\n" + json.dumps(stale) + "\n")
+    members, other = hwe.stored_members(tmp_path, "advanced", 2, 40, data_dirs=())
+    assert sorted(members) == [0] and other == 1
+    assert hwe.run_member("advanced", 0, 2, 40, with_unmanaged=False)["settings"] == dict(
+        sorted(checks.HOVER_WAKE_MERGE.items()))

@@ -2,6 +2,7 @@
 functions the validation tests assert), with no second copy of a reference value."""
 
 import json
+import math
 import re
 from pathlib import Path
 
@@ -48,15 +49,20 @@ def test_the_quick_report_is_written(quick_report):
     assert "## Failing checks" in md or data["passed"] == data["total"]
 
 
+def _finite(v):
+    """The JSON report's value for v: strict JSON, so a non-finite number is null."""
+    return None if v is None or not math.isfinite(v) else v
+
+
 def test_the_report_table_holds_the_check_functions_values(quick_report):
     """Every row equals a fresh call of its check function: measured, reference, tolerance, pass/fail."""
     data = json.loads((quick_report / "validation_report.json").read_text())
     rows = _md_rows((quick_report / "validation_report.md").read_text())
     for entry in data["checks"]:
         r = checks.CHECKS[entry["name"]].func()
-        ref = list(r.reference) if isinstance(r.reference, tuple) else r.reference
+        ref = [_finite(v) for v in r.reference] if isinstance(r.reference, tuple) else _finite(r.reference)
         assert (entry["measured"], entry["reference"], entry["tolerance"], entry["passed"]) == \
-            (r.measured, ref, r.tolerance, r.passed), entry["name"]
+            (_finite(r.measured), ref, _finite(r.tolerance), r.passed), entry["name"]
         cells = rows[r.name]
         assert cells[1:5] == [format_value(r.measured), format_value(r.reference), format_value(r.tolerance),
                               r.criterion], r.name

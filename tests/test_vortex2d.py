@@ -117,19 +117,26 @@ def test_wake_management_at_45_deg_over_100_chords():
     assert r.passed, r
 
 
-@pytest.mark.xfail(strict=True, reason="issue 3 open: 20 hover cycles (advanced), merging beyond a chord from the "
-                                       "stroke path with merged vortices capped at u_ref c: 600 vortices (unmanaged "
-                                       "8804), but mean lift +3.3 % and drag +5.2 %, max |C_L| 6.67 (unmanaged 6.29); "
-                                       "the bar is 3 %. The unmanaged mean itself moves by several % under a 1e-9 rad "
-                                       "phase change (chaotic flow), so one pair of runs cannot resolve 3 %: the "
-                                       "ensemble job (fmav validate hover-wake-ensemble) is the measurement")
 @pytest.mark.parametrize("timing", ["advanced"])
 def test_wake_management_over_20_hover_cycles(timing):
-    """2-D hover, 20 cycles: merging beyond a chord from the stroke path with merged vortices capped at
-    u_ref c keeps the count <= 1000 (unmanaged > 6000), the mean lift and drag within 3 % of the
-    unmanaged run's and no new spikes. One timing only: the unmanaged run costs 1.5-3 min on 2 cores
-    (the check registers all three)."""
+    """2-D hover, 20 cycles, one managed / unmanaged pair: merging beyond a chord from the stroke path
+    with merged vortices capped at 0.5 u_ref c keeps the count <= 1000 (unmanaged > 6000), the mean
+    lift and drag within 3 % of the unmanaged run's (measured +1.6 %, -0.7 %) and no new spikes (max
+    |C_L| 4.93 against 6.29). One pair scatters with an SD of about 11 % (chaotic flow), so its means
+    pass by luck as much as by merit: the acceptance on the means is the ensemble test below. One
+    timing only: the unmanaged run costs 2.5 min of one core (the check registers all three)."""
     r = checks.section_hover_wake_management(timing)
+    assert r.passed, r
+
+
+def test_wake_management_over_20_hover_cycles_by_the_shipped_ensemble():
+    """The 20-cycle hover bar (advanced rotation) over the ensemble of rotation phases shipped with the
+    package: the 95 % interval of the change of the ensemble mean lift and drag inside +-3 % (measured
+    over 69 pairs and 231 managed runs alone: lift -0.24 % +- 0.98 %, drag -0.93 % +- 0.36 %, 1 SE).
+    The members are this machine kind's (their fingerprint); elsewhere there is nothing to judge."""
+    r = checks.section_hover_wake_ensemble("advanced")
+    if r.data["summary"].n_unmanaged == 0:
+        pytest.skip("no shipped ensemble member under this machine's model fingerprint: " + r.detail)
     assert r.passed, r
 
 

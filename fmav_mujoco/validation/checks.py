@@ -464,8 +464,10 @@ def section_wake_management_45() -> CheckResult:
 
 
 #: hover wake management: Spalart merging beyond a chord from the stroke path (Amalgamation.sweep),
-#: merged vortices capped at one u_ref c (Amalgamation.gamma_max)
-HOVER_WAKE_MERGE = dict(limit=300, hard=600, near=1.0, gamma_max=1.0)
+#: merged vortices capped at 0.5 u_ref c (Amalgamation.gamma_max), about the strength of the strongest
+#: vortex the unmanaged wake holds (~0.4): with a cap of 1 u_ref c the merging lowered the ensemble
+#: mean lift by 2.4 % (see :mod:`.hover_wake_ensemble`)
+HOVER_WAKE_MERGE = dict(limit=300, hard=600, near=1.0, gamma_max=0.5)
 HOVER_WAKE_CYCLES = 20
 
 
@@ -495,11 +497,11 @@ _hover_wake_run = lru_cache(maxsize=None)(_hover_wake_compute)  # the checks' ru
 
 def section_hover_wake_management(timing: str) -> CheckResult:
     """2-D hover (Wang, Birch & Dickinson 2004 kinematics, 150 steps per cycle), 20 cycles: merging
-    beyond a chord from the stroke path, merged vortices capped at u_ref c, bounds the count (at most
+    beyond a chord from the stroke path, merged vortices capped at 0.5 u_ref c, bounds the count (at most
     1000; unmanaged > 6000), the mean lift and drag over cycles 2-20 stay within 3 % of the unmanaged
     run's, and no |C_L| exceeds the unmanaged run's largest. The flow is chaotic: a 1e-9 rad change of
     the rotation phase moves the unmanaged 20-cycle mean lift by several per cent, which bounds what
-    one pair of runs can show (see the report of the issue)."""
+    one pair of runs can show: the acceptance rests on the ensemble (:func:`section_hover_wake_ensemble`)."""
     from ..aero import vortex_kernels as vk
 
     sec_m, cl_m, cd_m, n_m, wall_m = _hover_wake_run(timing, True)
@@ -517,6 +519,33 @@ def section_hover_wake_management(timing: str) -> CheckResult:
                           f"{drag:+.4f}; max |C_L| managed {peak_m:.2f}, unmanaged {peak_f:.2f}; vortices managed max "
                           f"{n_m.max()}, unmanaged {n_f[-1]}; vortices removed {sec_m.st[vk.S_MERGED]:.0f}; wall time "
                           f"{wall_m:.1f} s managed, {wall_f:.1f} s unmanaged", cl=cl_m, cl_free=cl_f)
+
+
+def section_hover_wake_ensemble(timing: str) -> CheckResult:
+    """The 20-cycle hover wake-management bar (mean lift and drag within 3 % of the unmanaged wake's),
+    decided over the ensemble of rotation phases shipped with the package
+    (``validation/ensemble_data``, :mod:`.hover_wake_ensemble`): passes when the 95 % interval of the
+    change of the ensemble mean lies inside +-3 % for lift and drag. Measured: the far end of the
+    wider of the two intervals. Reads the members stored under this model and machine's fingerprint
+    (other machines' floating point gives other members, which the check does not mix in); runs only
+    the fingerprint's two short probes."""
+    from . import hover_wake_ensemble as hwe
+
+    model = hwe.model_fingerprint(timing)
+    members, other = hwe.stored_members(hwe.DATA_DIR, timing, HOVER_WAKE_CYCLES, 150, model=model, data_dirs=())
+    s = hwe.summarise(list(members.values()))
+    reach = max(abs(s.change) + hwe.Z95 * s.standard_error, abs(s.drag_change) + hwe.Z95 * s.drag_standard_error)
+    reach = reach if math.isfinite(reach) else math.inf
+    detail = (f"{s.pairs} complete pairs and {s.managed_only} managed runs alone under fingerprint {model} "
+              f"({other} members of another fingerprint or merge setting not used); lift change "
+              f"{100 * s.change:+.2f} % +- "
+              f"{100 * s.standard_error:.2f} %, drag {100 * s.drag_change:+.2f} % +- "
+              f"{100 * s.drag_standard_error:.2f} % (1 SE); managed peak |C_L| above its pair's in "
+              f"{s.peak_managed_above} of {s.pairs}; verdict {s.verdict}")
+    return _result(f"section.hover_wake_ensemble_{timing}", f"2-D hover, {timing} rotation, 20 cycles, ensemble: "
+                   "far end of the 95 % interval of the mean-force change", reach, 0.0, hwe.BAR, "-",
+                   s.verdict == "pass", "issue 3 acceptance", "verdict pass (interval inside +-tol)", detail=detail,
+                   summary=s)
 
 
 def hover_wake_ensemble(timing: str, n_pairs: int, cycles: int = HOVER_WAKE_CYCLES, steps_per_cycle: int = 150,
@@ -1258,6 +1287,7 @@ register("section.wake_management_5deg", "section", section_wake_management_5)
 register("section.wake_management_45deg", "section", section_wake_management_45, quick=False)
 for _t in ref.WANG_HOVER_PHASES:
     register(f"section.hover_wake_management_{_t}", "section", partial(section_hover_wake_management, _t), quick=False)
+register("section.hover_wake_ensemble_advanced", "section", partial(section_hover_wake_ensemble, "advanced"))
 register("section.time_step_convergence_45deg", "section", section_time_step_convergence_45, quick=False)
 for _a in QS_FIT_ANGLES:
     register(f"quasi_steady.dickinson_fit_{_a:g}deg", "quasi_steady", partial(qs_dickinson_fit, _a))

@@ -9,33 +9,48 @@ question is decided by the change of the ensemble mean,
 
     change = mean_k(C_L managed) / mean_k(C_L unmanaged) - 1,
 
-and its standard error (the two samples treated as independent: the runs of a pair decorrelate
-within a few cycles, and the paired changes scatter as much as independent ones would). The verdict compares the 95 % interval change +- 1.96 SE with
-the bar: "pass" if it lies inside (-bar, bar), "fail" if it lies wholly outside, else "undecided".
+and its standard error (delta method, :func:`_ratio_and_error`: the two arms' variances, less their
+covariance over the members that hold both runs; the runs of a pair decorrelate within a few cycles,
+r = 0.02 measured). The verdict compares the 95 % interval change +- 1.96 SE with the bar: "pass" if
+it lies inside (-bar, bar), "fail" if it lies wholly outside, else "undecided".
+
+The arms need not be the same size. An unmanaged run costs 2.5-3.5 min of one core here, a managed
+one 4-30 s, so members beyond the pairs may carry a managed run alone (``n_managed``, ``--managed``):
+they shrink the managed arm's share of the error for a few per cent of a pair's cost. A merge variant
+(``merge``) re-uses every unmanaged run stored for the same setup, under any variant, and runs only
+its managed ones.
 
 Members are written one JSON line each as they finish, so an interrupted run resumes where it
 stopped (the file name carries the timing, cycles and steps per cycle, and the merge settings where
-they differ from the check's). A member is 2.5-3.5 min of one core here, almost all of it the
-unmanaged run, which does not depend on the merge settings: a merge variant (``merge``) re-uses the
-unmanaged runs stored for the same setup in the same folder and runs only its managed ones (4-30 s
-each). Every record carries the model's numerical fingerprint (:func:`model_fingerprint`); stored
-records with another fingerprint (other model code, or another machine's floating point) are
-neither resumed nor re-used. The figure is the member file's name with ``.png``. Lift coefficients are
-on U_max = pi f A0 and the chord (per unit span); means are over cycles 2 to ``cycles``.
+they differ from the check's). Every record carries the model's numerical fingerprint
+(:func:`model_fingerprint`) and all four merge settings it ran with (``settings``); stored records
+with another fingerprint (other model code, or another machine's floating point) are neither resumed
+nor re-used, and a managed run is resumed only under its own settings, so a change of the check's
+merge cannot relabel stored runs. Besides the out-dir, the members shipped
+with the package in ``validation/ensemble_data`` (:data:`DATA_DIR`) are read, so the ensemble grows
+across sessions and machines of one kind instead of starting again; new members go to the out-dir
+(point it at that folder in a checkout to add them to the shipped record). The report's check
+``section.hover_wake_ensemble_advanced`` gives the verdict of the shipped members. The figure is the
+member file's name with ``.png``. Lift coefficients are on U_max = pi f A0 and the chord (per unit
+span); means are over cycles 2 to ``cycles``.
 
-Measured (advanced rotation, 20 cycles, 150 steps per cycle, double precision), members k = 0-173,
-none diverged. The check's merge (limit 300, hard 600, near 1 chord, cap u_ref c): mean C_L managed
-0.756 (SD 0.055), unmanaged 0.775 (SD 0.067); lift change -2.37 % +- 0.83 % (1 SE), 95 % interval
--4.0 % .. -0.7 %: undecided, and the merging does lower the lift; drag -0.99 % +- 0.31 %. One pair's
-change scatters with an SD of 10.9 % (-29 % .. +36 %); managed and unmanaged means of a pair are
-uncorrelated (r = 0.02), so pairing does not shrink the error. Largest |C_L|: 12.3 managed, 9.3
-unmanaged; the managed peak exceeds its pair's in 69 of 174. A gentler merge (limit 600, hard 1200,
-up to 1106 vortices), chosen after members 0-99 gave -1.10 % +- 1.08 % there, was not confirmed by
-the members that followed: -3.21 % +- 1.38 % over k = 100-173, -2.01 % +- 0.86 % over all 174
-(95 % -3.7 % .. -0.3 %, undecided; drag -0.92 % +- 0.33 %; peak above in 84). Protecting 2 chords
-instead of 1 (near 2, 53 members) biases the lift up, +7.5 % +- 1.3 %: fail. At a bias of about -2 %
-the 3 % bar needs SE < 0.5 %, some 500 members (~30 h of one core). (Before the sections' guard
-covered each sheet's newest vortex, 14 of 72 members had a run end in a runaway.)
+Measured (advanced rotation, 20 cycles, 150 steps per cycle, double precision; the shipped members,
+none diverged). The check's merge (limit 300, hard 600, near 1 chord, merged vortices capped at
+0.5 u_ref c), 69 pairs (k = 0-68) and 231 managed runs alone (k = 69-299): mean C_L managed 0.7652
+(SD 0.048), unmanaged 0.7670 (SD 0.059); lift change -0.24 % +- 0.98 % (1 SE), 95 % interval
+-2.2 % .. +1.7 %; drag -0.93 % +- 0.36 % (-1.6 % .. -0.2 %): pass. Largest |C_L| 6.78 managed, 9.32
+unmanaged; a managed peak exceeds its pair's in 24 of 69. Against the 174 unmanaged runs of an earlier
+session (k = 0-173, mean 0.775, SD 0.067; not shipped) the lift change is -1.26 % +- 0.74 % (-2.7 % ..
++0.2 %). The cap was chosen, among the variants below, on the managed runs k = 0-59 against that
+earlier unmanaged mean, and held out on k = 60-299 (-1.4 % +- 0.9 % from the selection members).
+Variants on the same unmanaged runs (lift change +- 1 SE): cap 1 u_ref c (the check's merge before):
+-1.02 % +- 1.14 % over 69 pairs (-2.37 % +- 0.83 % over 174 in the earlier session; the stronger
+merged vortices lower the lift); cap 0.25: +2.19 % +- 1.30 %; cap 1 with near 0.5 / 1.5 chords:
+-3.18 % +- 1.23 % / +4.25 % +- 1.43 % (the protected distance moves the lift the most); cap 0.5 with
+limit 600, hard 1200: +0.34 % +- 1.47 % (60 pairs each). One pair's change scatters with an SD of
+about 11 %, and a pair's managed and unmanaged means are hardly correlated (per-cycle means too,
+from the second cycle on: merging starts within the first), so pairing does not shrink the error.
+Only the advanced timing has an ensemble.
 """
 
 from __future__ import annotations
@@ -62,14 +77,16 @@ Z95 = 1.959963984540054
 
 @dataclass(frozen=True)
 class EnsembleSummary:
-    """What the complete members say.
+    """What the members say.
 
-    pairs: complete members (neither run diverged); diverged: the k whose managed or unmanaged run
-    diverged; managed, unmanaged: each complete member's mean C_L; change: of the ensemble mean
-    lift, managed over unmanaged minus 1; standard_error: of ``change``; drag_change and
-    drag_standard_error: the same for the mean drag coefficient; peak_managed_above: members whose
-    managed max |C_L| exceeds the unmanaged one; verdict: "pass", "fail" or "undecided" (see the
-    module docstring), judged on lift and drag together.
+    pairs: complete members (both runs finished); managed_only: members with a managed run only (the
+    cheap arm, see :func:`summarise`); diverged: the k whose managed or unmanaged run diverged (left
+    out of both arms); managed, unmanaged: each complete pair's mean C_L (aligned, in order of k);
+    n_managed, n_unmanaged: the runs in each arm; mean_managed, mean_unmanaged: each arm's mean C_L;
+    change: of the ensemble mean lift, managed over unmanaged minus 1; standard_error: of ``change``;
+    drag_change and drag_standard_error: the same for the mean drag coefficient; peak_managed_above:
+    complete pairs whose managed max |C_L| exceeds the unmanaged one; verdict: "pass", "fail" or
+    "undecided" (see the module docstring), judged on lift and drag together.
     """
 
     pairs: int
@@ -82,6 +99,11 @@ class EnsembleSummary:
     drag_standard_error: float
     peak_managed_above: int
     verdict: str
+    managed_only: int = 0
+    n_managed: int = 0
+    n_unmanaged: int = 0
+    mean_managed: float = math.nan
+    mean_unmanaged: float = math.nan
 
 
 def merge_variant(merge: dict | None) -> tuple[tuple[str, float], ...]:
@@ -113,6 +135,14 @@ def merge_variant(merge: dict | None) -> tuple[tuple[str, float], ...]:
     return tuple(sorted((n, full[n]) for n in MERGE_KEYS if full[n] != HOVER_WAKE_MERGE[n]))
 
 
+def merge_settings(variant: tuple[tuple[str, float], ...] = ()) -> dict:
+    """All four merge settings of a variant (the check's merge with the variant's changes): stored in
+    every record, so that a record stays tied to the merge it ran with if the check's merge changes."""
+    from .checks import HOVER_WAKE_MERGE
+
+    return {n: v for n, v in sorted({**HOVER_WAKE_MERGE, **dict(variant)}.items())}
+
+
 def _value_text(v: float) -> str:
     return str(v) if isinstance(v, int) else repr(float(v))  # exact, so distinct variants never share a file
 
@@ -125,6 +155,10 @@ def member_path(out_dir: str | Path, timing: str, cycles: int, steps_per_cycle: 
     return Path(out_dir) / f"hover_wake_ensemble_{timing}_{cycles}cycles_{steps_per_cycle}steps{suffix}.jsonl"
 
 
+#: the probe's merge, all four settings given, so that the fingerprint does not move with the check's merge
+_PROBE_MERGE = (("gamma_max", 1.0), ("hard", 100), ("limit", 50), ("near", 1.0))
+
+
 @lru_cache(maxsize=None)
 def model_fingerprint(timing: str) -> str:
     """12 hex digits of a hash of the force histories of two short probe runs of the 2-D hover (2
@@ -134,37 +168,82 @@ def model_fingerprint(timing: str) -> str:
 
     digest = hashlib.sha256()
     for managed in (False, True):
-        _, cl, cd, counts, _ = _hover_wake_compute(timing, managed, 2, 40, 0.0, (("hard", 100), ("limit", 50)))
+        _, cl, cd, counts, _ = _hover_wake_compute(timing, managed, 2, 40, 0.0, _PROBE_MERGE)
         for arr in (cl, cd, counts):
             digest.update(np.ascontiguousarray(arr).tobytes())
     return digest.hexdigest()[:12]
 
 
+#: the members shipped with the package, read beside the out-dir (see :func:`store_dirs`)
+DATA_DIR = Path(__file__).with_name("ensemble_data")
+_RESULT_KEYS = ("managed", "managed_error", "managed_cycles", "unmanaged", "unmanaged_error", "unmanaged_cycles",
+                "unmanaged_reused")
+_MANAGED_KEYS = ("managed", "managed_error", "managed_cycles")
+_UNMANAGED_KEYS = ("unmanaged", "unmanaged_error", "unmanaged_cycles")
+
+
+def store_dirs(out_dir: str | Path, data_dirs: tuple[str | Path, ...] = (DATA_DIR,)) -> list[Path]:
+    """The folders whose member files are read, in order of precedence (lowest first): the data dirs,
+    then ``out_dir``, where new members are written."""
+    out = Path(out_dir)
+    dirs = [Path(d) for d in data_dirs if Path(d).exists()]
+    return [d for d in dirs if d.resolve() != out.resolve()] + [out]
+
+
 def stored_unmanaged(out_dir: str | Path, timing: str, cycles: int, steps_per_cycle: int,
-                     model: str | None = None) -> dict[int, dict]:
-    """The unmanaged runs stored in ``out_dir`` for this setup, under any merge variant, from records
-    whose "model" is ``model`` (None: the current :func:`model_fingerprint`): k -> the record's
-    "unmanaged" entry (and "unmanaged_error" if that run diverged)."""
+                     model: str | None = None, data_dirs: tuple[str | Path, ...] = ()) -> dict[int, dict]:
+    """The unmanaged runs stored in ``out_dir`` (and the ``data_dirs``) for this setup, under any merge
+    variant, from records whose "model" is ``model`` (None: the current :func:`model_fingerprint`):
+    k -> the record's "unmanaged" entry (and "unmanaged_error" if that run diverged)."""
     model = model_fingerprint(timing) if model is None else model
-    base = member_path(out_dir, timing, cycles, steps_per_cycle)
     found: dict[int, dict] = {}
-    for path in [base, *sorted(base.parent.glob(base.stem + "_merge-*.jsonl"))]:
-        for rec in load_members(path):
-            if "unmanaged" in rec and rec.get("model") == model and int(rec["k"]) not in found:
-                found[int(rec["k"])] = {key: rec[key] for key in ("unmanaged", "unmanaged_error") if key in rec}
+    for folder in reversed(store_dirs(out_dir, data_dirs)):  # the out-dir first
+        base = member_path(folder, timing, cycles, steps_per_cycle)
+        for path in [base, *sorted(base.parent.glob(base.stem + "_merge-*.jsonl"))]:
+            for rec in load_members(path):
+                if "unmanaged" in rec and rec.get("model") == model and int(rec["k"]) not in found:
+                    found[int(rec["k"])] = {key: rec[key] for key in _UNMANAGED_KEYS if key in rec}
     return found
 
 
+def stored_members(out_dir: str | Path, timing: str, cycles: int, steps_per_cycle: int, merge: dict | None = None,
+                   model: str | None = None, data_dirs: tuple[str | Path, ...] = (DATA_DIR,)
+                   ) -> tuple[dict[int, dict], int]:
+    """The members stored for this setup and merge variant under ``model`` (None: the current
+    fingerprint), over the data dirs and ``out_dir``: k -> one record holding every result stored for
+    k (a later folder's result replaces an earlier one's), and the number of k found only in records
+    of another model or merge setting."""
+    variant = dict(merge_variant(merge))
+    settings = merge_settings(tuple(variant.items()))
+    model = model_fingerprint(timing) if model is None else model
+    members: dict[int, dict] = {}
+    other: set[int] = set()
+    for folder in store_dirs(out_dir, data_dirs):
+        for rec in load_members(member_path(folder, timing, cycles, steps_per_cycle, variant)):
+            k = int(rec["k"])
+            if (rec.get("model") != model or rec.get("merge", {}) != variant
+                    or rec.get("settings", settings) != settings):
+                other.add(k)
+                continue
+            merged = members.setdefault(k, {"k": k, **({"merge": variant} if variant else {}), "settings": settings,
+                                            "model": model})
+            merged.update({key: rec[key] for key in _RESULT_KEYS if key in rec})
+    return members, len(other - set(members))
+
+
 def run_member(timing: str, k: int, cycles: int, steps_per_cycle: int, merge: dict | None = None,
-               unmanaged: dict | None = None) -> dict:
+               unmanaged: dict | None = None, with_unmanaged: bool = True, managed: dict | None = None) -> dict:
     """One member: the managed and the unmanaged run with the rotation phase moved by k * PHASE_STEP.
 
     merge: merge settings that replace the check's (see :func:`merge_variant`); unmanaged: a stored
-    unmanaged result of the same member (from :func:`stored_unmanaged`) to re-use instead of running it.
-    Returns a JSON-ready dict: k, and for "managed" / "unmanaged" either None (the run diverged, the
-    message under "<which>_error") or [mean C_L, max |C_L|, mean drag coefficient, max vortex count],
-    the merge variant under "merge" if there is one, "unmanaged_reused": True for a re-used result,
-    and the wall time (s)."""
+    unmanaged result of the same member (from :func:`stored_unmanaged`) to re-use instead of running it;
+    with_unmanaged: False runs the managed run alone (a managed-only member); managed: a stored managed
+    result of the same member and merge (its record's "managed" entry and "managed_error" if any) to
+    re-use. Returns a JSON-ready dict: k, and for "managed" / "unmanaged" either None (the run
+    diverged, the message under "<which>_error") or [mean C_L, max |C_L|, mean drag coefficient, max
+    vortex count] and under "<which>_cycles" the mean lift and drag coefficients of each cycle (lists
+    "lift", "drag", 6 significant digits), the merge variant under "merge" if there is one,
+    "unmanaged_reused": True for a re-used unmanaged result, and the wall time (s)."""
     from ..sim import SimulationDiverged
     from .checks import _hover_wake_compute
 
@@ -172,37 +251,56 @@ def run_member(timing: str, k: int, cycles: int, steps_per_cycle: int, merge: di
     rec: dict = {"k": int(k)}
     if variant:
         rec["merge"] = dict(variant)
+    rec["settings"] = merge_settings(variant)
     t0 = time.perf_counter()
-    for managed in (True, False):
-        key = "managed" if managed else "unmanaged"
-        if not managed and unmanaged is not None:
+    for is_managed in (True, False):
+        key = "managed" if is_managed else "unmanaged"
+        if is_managed and managed is not None:
+            rec.update({n: managed[n] for n in _MANAGED_KEYS if n in managed})
+            continue
+        if not is_managed and not with_unmanaged:
+            continue
+        if not is_managed and unmanaged is not None:
             rec.update(unmanaged)
             rec["unmanaged_reused"] = True
             continue
         try:
-            _, cl, cd, counts, _ = _hover_wake_compute(timing, managed, cycles, steps_per_cycle, k * PHASE_STEP,
-                                                       variant if managed else ())
+            _, cl, cd, counts, _ = _hover_wake_compute(timing, is_managed, cycles, steps_per_cycle, k * PHASE_STEP,
+                                                       variant if is_managed else ())
         except SimulationDiverged as e:
             rec[key] = None
             rec[key + "_error"] = str(e)
             continue
         s = slice(steps_per_cycle, None)  # the first cycle is the start from rest
         rec[key] = [float(cl[s].mean()), float(np.abs(cl[s]).max()), float(cd[s].mean()), int(np.max(counts))]
+        per_cycle = [np.asarray(v[:cycles * steps_per_cycle]).reshape(cycles, steps_per_cycle).mean(axis=1)
+                     for v in (cl, cd)]
+        rec[key + "_cycles"] = {name: [float(f"{v:.6g}") for v in vals] for name, vals in zip(("lift", "drag"),
+                                                                                               per_cycle)}
     rec["wall_s"] = time.perf_counter() - t0
     return rec
 
 
-def _ratio_and_error(m: np.ndarray, u: np.ndarray) -> tuple[float, float]:
-    n = m.size
-    if n == 0:
+def _ratio_and_error(m: dict[int, float], u: dict[int, float]) -> tuple[float, float]:
+    """Change mean(m) / mean(u) - 1 of two samples keyed by member k, and its standard error (delta
+    method for a ratio of means). The arms may differ in size; where both hold the same k the two
+    values are one pair of runs, and their covariance enters:
+    var(ln R) = s_m^2 / (n_m M^2) + s_u^2 / (n_u U^2) - 2 n_o c_mu / (n_m n_u M U), with c_mu the
+    sample covariance over the n_o shared members (taken as 0 below 3 of them)."""
+    n_m, n_u = len(m), len(u)
+    if n_m == 0 or n_u == 0:
         return math.nan, math.inf
-    change = float(m.mean() / u.mean() - 1.0)
-    if n < 2:
+    mv, uv = np.fromiter(m.values(), float, n_m), np.fromiter(u.values(), float, n_u)
+    mean_m, mean_u = float(mv.mean()), float(uv.mean())
+    change = mean_m / mean_u - 1.0
+    if n_m < 2 or n_u < 2:
         return change, math.inf
-    # delta method for the ratio of two independent means
-    se = float(abs(m.mean() / u.mean()) * math.sqrt(m.var(ddof=1) / (n * m.mean() ** 2)
-                                                    + u.var(ddof=1) / (n * u.mean() ** 2)))
-    return change, se
+    var = mv.var(ddof=1) / (n_m * mean_m**2) + uv.var(ddof=1) / (n_u * mean_u**2)
+    shared = sorted(set(m) & set(u))
+    if len(shared) >= 3:
+        cov = float(np.cov([m[k] for k in shared], [u[k] for k in shared])[0, 1])
+        var -= 2.0 * len(shared) * cov / (n_m * n_u * mean_m * mean_u)
+    return change, float(abs(1.0 + change) * math.sqrt(max(var, 0.0)))
 
 
 def verdict(change: float, standard_error: float, bar: float = BAR) -> str:
@@ -222,19 +320,35 @@ def complete_members(members: list[dict]) -> list[dict]:
     return sorted((r for r in members if r.get("managed") and r.get("unmanaged")), key=lambda r: r["k"])
 
 
+def _diverged(rec: dict) -> bool:
+    return any(key in rec and rec[key] is None for key in ("managed", "unmanaged"))
+
+
 def summarise(members: list[dict], bar: float = BAR) -> EnsembleSummary:
-    """The ensemble statistics of the members (any order; a member with a diverged run is left out)."""
-    done = complete_members(members)
-    diverged = sorted(r["k"] for r in members if not (r.get("managed") and r.get("unmanaged")))
-    m = np.array([r["managed"][0] for r in done])
-    u = np.array([r["unmanaged"][0] for r in done])
-    change, se = _ratio_and_error(m, u)
-    d_change, d_se = _ratio_and_error(np.array([r["managed"][2] for r in done]),
-                                      np.array([r["unmanaged"][2] for r in done]))
+    """The ensemble statistics of the members (any order, one record per k).
+
+    The managed arm holds every member with a managed run, the unmanaged arm every member with an
+    unmanaged run: a member may carry its managed run only (the unmanaged run costs ~40x more, and
+    more managed runs still shrink the error, see :func:`_ratio_and_error`). A member with a
+    diverged run is left out of both arms."""
+    kept = [r for r in members if not _diverged(r)]
+    diverged = sorted(int(r["k"]) for r in members if _diverged(r))
+    done = complete_members(kept)
+
+    def arm(key: str, i: int) -> dict[int, float]:
+        return {int(r["k"]): float(r[key][i]) for r in kept if r.get(key)}
+
+    lift_m, lift_u = arm("managed", 0), arm("unmanaged", 0)
+    change, se = _ratio_and_error(lift_m, lift_u)
+    d_change, d_se = _ratio_and_error(arm("managed", 2), arm("unmanaged", 2))
     lift_v, drag_v = verdict(change, se, bar), verdict(d_change, d_se, bar)
     overall = "fail" if "fail" in (lift_v, drag_v) else "pass" if lift_v == drag_v == "pass" else "undecided"
     above = sum(1 for r in done if r["managed"][1] > r["unmanaged"][1])
-    return EnsembleSummary(len(done), diverged, m, u, change, se, d_change, d_se, above, overall)
+    return EnsembleSummary(
+        len(done), diverged, np.array([r["managed"][0] for r in done]), np.array([r["unmanaged"][0] for r in done]),
+        change, se, d_change, d_se, above, overall, managed_only=len(lift_m) - len(done), n_managed=len(lift_m),
+        n_unmanaged=len(lift_u), mean_managed=float(np.mean(list(lift_m.values()))) if lift_m else math.nan,
+        mean_unmanaged=float(np.mean(list(lift_u.values()))) if lift_u else math.nan)
 
 
 def load_members(path: Path) -> list[dict]:
@@ -267,63 +381,87 @@ def _member_job(args: tuple) -> dict:
 
 def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 70, cycles: int = 20,
                  steps_per_cycle: int = 150, workers: int = 1, bar: float = BAR, merge: dict | None = None,
-                 progress: Callable[[str], None] | None = None) -> tuple[EnsembleSummary, list[Path]]:
-    """Run (or resume) members k = 0 .. n_pairs - 1 on ``workers`` processes, append each to its
-    JSON-lines file as it finishes, and write the figure; returns the summary and the paths.
+                 progress: Callable[[str], None] | None = None, n_managed: int | None = None,
+                 data_dirs: tuple[str | Path, ...] = (DATA_DIR,)) -> tuple[EnsembleSummary, list[Path]]:
+    """Run (or resume) members k = 0 .. n_pairs - 1 (both runs) and n_pairs .. n_managed - 1 (the
+    managed run alone) on ``workers`` processes, append each to its JSON-lines file in ``out_dir`` as it
+    finishes, and write the figure there; returns the summary of those members and the paths.
     ``merge``: merge settings that replace the check's (see :func:`merge_variant`); every member
-    re-uses an unmanaged run stored in ``out_dir`` for the same setup, under any variant.
+    re-uses what is stored for it under this model: its own results in the data dirs or ``out_dir``,
+    and an unmanaged run stored for the same setup under any variant.
 
     Raises:
-        ValueError: for an unknown timing, n_pairs < 2, cycles < 2, steps_per_cycle < 8, workers < 1
-            or bad merge settings.
+        ValueError: for an unknown timing, n_pairs < 2, n_managed < n_pairs, cycles < 2,
+            steps_per_cycle < 8, workers < 1 or bad merge settings.
     """
     from . import references as ref
 
     if timing not in ref.WANG_HOVER_PHASES:
         raise ValueError(f"timing = {timing!r}; allowed: {sorted(ref.WANG_HOVER_PHASES)}")
+    n_managed = n_pairs if n_managed is None else n_managed
     for name, value, low in (("n_pairs", n_pairs, 2), ("cycles", cycles, 2), ("steps_per_cycle", steps_per_cycle, 8),
                              ("workers", workers, 1)):
         if int(value) != value or value < low:
             raise ValueError(f"{name} = {value!r} must be an integer >= {low}")
+    if int(n_managed) != n_managed or n_managed < n_pairs:
+        raise ValueError(f"n_managed = {n_managed!r} must be an integer >= n_pairs = {n_pairs}")
+    n_pairs, n_managed = int(n_pairs), int(n_managed)
     variant = merge_variant(merge)
     say = progress or (lambda msg: None)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = member_path(out, timing, cycles, steps_per_cycle, dict(variant))
     model = model_fingerprint(timing)
-    stored = load_members(path)
-    members = {r["k"]: r for r in stored if r.get("model") == model and r.get("merge", {}) == dict(variant)}
-    ignored = len({r["k"] for r in stored}) - len(members)
+    members, ignored = stored_members(out, timing, cycles, steps_per_cycle, dict(variant), model, data_dirs)
     if path.exists() and path.stat().st_size and not path.read_bytes().endswith(b"\n"):
         with path.open("a") as f:
             f.write("\n")  # end a line torn by an interrupted write, so the next member starts clean
-    todo = [k for k in range(int(n_pairs)) if k not in members]
-    reuse = stored_unmanaged(out, timing, cycles, steps_per_cycle, model)
-    n_reuse = sum(1 for k in todo if k in reuse)
+    reuse = stored_unmanaged(out, timing, cycles, steps_per_cycle, model, data_dirs)
+    jobs = []
+    for k in range(n_managed):
+        rec = members.get(k, {})
+        need_m = "managed" not in rec
+        need_u = k < n_pairs and "unmanaged" not in rec and rec.get("managed", 0) is not None
+        if need_m or need_u:
+            own = {n: rec[n] for n in _UNMANAGED_KEYS if n in rec}
+            u_stored = own or reuse.get(k)
+            jobs.append((timing, k, int(cycles), int(steps_per_cycle), dict(variant), u_stored,
+                         k < n_pairs or u_stored is not None,
+                         None if need_m else {n: rec[n] for n in _MANAGED_KEYS if n in rec}))
+    n_reuse = sum(1 for job in jobs if job[5] is not None)
+    n_unmanaged = sum(1 for job in jobs if job[6] and job[5] is None)
     merge_text = ", merge " + ", ".join(f"{n} {_value_text(v)}" for n, v in variant) if variant else ""
+    others = store_dirs(out, data_dirs)[:-1]
+    where = f" (in {out} and {', '.join(str(d) for d in others)})" if others else ""
     if ignored:
         say(f"hover wake ensemble: {ignored} stored member(s) in {path.name} ignored: another model fingerprint "
             f"(this model and machine: {model}) or merge setting; they will be run again")
     say(f"hover wake ensemble ({timing}, {cycles} cycles, {steps_per_cycle} steps per cycle{merge_text}): "
-        f"{len(members)} members stored in {path.name}, {len(todo)} to run on {workers} worker(s), {n_reuse} of "
-        "them re-using a stored unmanaged run; a 20-cycle member is about 3.5 min of one core, 4-30 s with "
-        "its unmanaged run re-used")
+        f"{len(members)} members stored in {path.name}{where}, {len(jobs)} to run on "
+        f"{workers} worker(s), {n_reuse} of them re-using a stored unmanaged run, {n_unmanaged} unmanaged runs; a "
+        "20-cycle unmanaged run is about 2.5-3.5 min of one core, a managed one 4-30 s")
+
+    def wanted() -> list[dict]:
+        return [r if k < n_pairs else {key: v for key, v in r.items() if not key.startswith("unmanaged")}
+                for k, r in members.items() if k < n_managed]
+
     t0 = time.perf_counter()
+    done = 0
 
     def finished(rec: dict) -> None:
+        nonlocal done
         rec["model"] = model
         members[rec["k"]] = rec
         with path.open("a") as f:
             f.write(json.dumps(rec) + "\n")
-        s = summarise([r for k, r in members.items() if k < n_pairs], bar)
-        done = len(todo) - sum(1 for k in todo if k not in members)
+        done += 1
+        s = summarise(wanted(), bar)
         elapsed = time.perf_counter() - t0
-        eta = elapsed / done * (len(todo) - done)
-        say(f"  {done}/{len(todo)} k={rec['k']} ({rec['wall_s']:.0f} s): {s.pairs} complete pairs, change "
-            f"{100 * s.change:+.2f} % +- {100 * s.standard_error:.2f} % (1 SE), {s.verdict}; elapsed "
-            f"{elapsed:.0f} s, ETA {eta:.0f} s")
+        eta = elapsed / done * (len(jobs) - done)
+        say(f"  {done}/{len(jobs)} k={rec['k']} ({rec['wall_s']:.0f} s): {s.pairs} complete pairs and "
+            f"{s.managed_only} managed runs alone, change {100 * s.change:+.2f} % +- {100 * s.standard_error:.2f} % "
+            f"(1 SE), {s.verdict}; elapsed {elapsed:.0f} s, ETA {eta:.0f} s")
 
-    jobs = [(timing, k, int(cycles), int(steps_per_cycle), dict(variant), reuse.get(k)) for k in todo]
     if workers == 1 or len(jobs) <= 1:
         for job in jobs:
             finished(run_member(*job))
@@ -331,22 +469,23 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
         from .._pool import run_spawned
 
         run_spawned(_member_job, jobs, workers, finished, initializer=_init_worker)
-    summary = summarise([members[k] for k in range(int(n_pairs)) if k in members], bar)
-    fig = plot_ensemble(summary, [members[k] for k in sorted(members) if k < n_pairs], path.with_suffix(".png"),
-                        timing, bar, merge_text.lstrip(", "))
+    chosen = wanted()
+    summary = summarise(chosen, bar)
+    fig = plot_ensemble(summary, chosen, path.with_suffix(".png"), timing, bar, merge_text.lstrip(", "))
     return summary, [path, fig]
 
 
 def running_change(members: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(pairs, change, standard error) of the ensemble after each complete member, in order of k."""
-    done = complete_members(members)
+    """(members, change, standard error) of the ensemble after each member in order of k, from the
+    second complete pair on."""
+    ordered = sorted(members, key=lambda r: r["k"])
     n, ch, se = [], [], []
-    for i in range(2, len(done) + 1):
-        c, e = _ratio_and_error(np.array([r["managed"][0] for r in done[:i]]),
-                                np.array([r["unmanaged"][0] for r in done[:i]]))
-        n.append(i)
-        ch.append(c)
-        se.append(e)
+    for i in range(1, len(ordered) + 1):
+        s = summarise(ordered[:i])
+        if s.pairs >= 2:
+            n.append(i)
+            ch.append(s.change)
+            se.append(s.standard_error)
     return np.array(n), np.array(ch), np.array(se)
 
 
@@ -368,7 +507,8 @@ def plot_ensemble(summary: EnsembleSummary, members: list[dict], png_path: Path,
         ax0.axvline(100 * s * bar, color="k", ls="--", lw=0.8)
     ax0.set_xlabel("one pair: managed / unmanaged mean C_L - 1 (%)")
     ax0.set_ylabel("pairs")
-    ax0.set_title(f"{summary.pairs} complete pairs ({len(summary.diverged)} with a diverged run)")
+    ax0.set_title(f"{summary.pairs} complete pairs, {summary.managed_only} managed runs alone "
+                  f"({len(summary.diverged)} with a diverged run)", fontsize=9)
     ax0.legend(fontsize=8)
     n, ch, se = running_change(members)
     if n.size:
@@ -376,7 +516,7 @@ def plot_ensemble(summary: EnsembleSummary, members: list[dict], png_path: Path,
         ax1.plot(n, 100 * ch, "C0", label="change of the ensemble mean")
     for s in (-1, 1):
         ax1.axhline(100 * s * bar, color="k", ls="--", lw=0.8, label="bar" if s > 0 else None)
-    ax1.set_xlabel("complete pairs")
+    ax1.set_xlabel("members, in order of k")
     ax1.set_ylabel("mean C_L change (%)")
     reach = float(np.max(np.abs(ch) + Z95 * se)) if n.size else 0.0
     lim = 100 * max(4 * bar, 1.1 * reach) if math.isfinite(reach) else 400 * bar

@@ -48,6 +48,11 @@ class ValidationReport:
         return [r for r in self.results if not r.passed]
 
 
+def _json_number(v: float | None) -> float | None:
+    """v for the JSON report; None for a non-finite value (strict JSON has no NaN or Infinity)."""
+    return None if v is None or not math.isfinite(v) else v
+
+
 def format_value(v) -> str:
     """A table cell: 6 significant digits, bands as [lo, hi], None as '-'."""
     if v is None:
@@ -195,9 +200,11 @@ def write_report(out_dir: str | Path, quick: bool = False, figures: bool = True,
     json_path = out / "validation_report.json"
     json_path.write_text(json.dumps({
         "quick": quick, "wall_time_s": wall, "passed": sum(r.passed for r in results), "total": len(results),
-        "checks": [{"name": r.name, "title": r.title, "measured": r.measured,
-                    "reference": list(r.reference) if isinstance(r.reference, tuple) else r.reference,
-                    "tolerance": r.tolerance, "unit": r.unit, "passed": r.passed, "criterion": r.criterion,
+        "checks": [{"name": r.name, "title": r.title, "measured": _json_number(r.measured),
+                    "reference": ([_json_number(v) for v in r.reference] if isinstance(r.reference, tuple)
+                                  else _json_number(r.reference)),
+                    "tolerance": _json_number(r.tolerance), "unit": r.unit, "passed": r.passed,
+                    "criterion": r.criterion,
                     "source": r.source, "detail": r.detail} for r in results],
-        "figures": [p.name for _, p in figs]}, indent=2) + "\n")
+        "figures": [p.name for _, p in figs]}, indent=2, allow_nan=False) + "\n")  # strict JSON: no NaN / Infinity
     return ValidationReport(results, md_path, html_path, json_path, [p for _, p in figs], wall, quick)
