@@ -50,7 +50,8 @@ merged vortices lower the lift); cap 0.25: +2.19 % +- 1.30 %; cap 1 with near 0.
 limit 600, hard 1200: +0.34 % +- 1.47 % (60 pairs each). One pair's change scatters with an SD of
 about 11 %, and a pair's managed and unmanaged means are hardly correlated (per-cycle means too,
 from the second cycle on: merging starts within the first), so pairing does not shrink the error.
-Only the advanced timing has an ensemble.
+The symmetric timing has 10 pairs and 50 managed runs alone so far: lift +1.60 % +- 1.45 %, drag
++1.95 % +- 1.38 %, undecided; the delayed timing has none.
 """
 
 from __future__ import annotations
