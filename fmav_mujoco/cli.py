@@ -155,11 +155,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
         _print(f"wrote {path}")
         return 0
     if args.suite == "hover-wake-ensemble":
-        from .validation.hover_wake_ensemble import DATA_DIR, run_ensemble
+        from .validation.hover_wake_ensemble import DATA_DIR, run_ensemble, to_decide_text
 
         s, paths = run_ensemble(args.out_dir, timing=args.timing, n_pairs=args.pairs, cycles=args.cycles,
                                 workers=args.workers, merge=merge, progress=_print, n_managed=args.managed,
                                 data_dirs=() if args.no_shipped_data else (DATA_DIR,))
+        a = s.age
         _print(_table([("complete pairs", f"{s.pairs} (diverged: {s.diverged or 'none'})"),
                        ("managed runs alone", str(s.managed_only)),
                        ("mean C_L managed / unmanaged", f"{s.mean_managed:.4f} ({s.n_managed} runs) / "
@@ -169,7 +170,13 @@ def cmd_validate(args: argparse.Namespace) -> int:
                        ("drag change of the ensemble mean", f"{100 * s.drag_change:+.2f} % +- "
                         f"{100 * s.drag_standard_error:.2f} % (1 SE)"),
                        ("managed peak |C_L| above unmanaged", f"{s.peak_managed_above} of {s.pairs} pairs"),
-                       ("verdict (95 % interval vs the 3 % bar)", s.verdict)]))
+                       ("verdict (95 % interval vs the 3 % bar)", s.verdict),
+                       ("runs to decide", to_decide_text(s)),
+                       (f"lift change, cycles {a.early[0]}-{a.early[1]} / {a.late[0]}-{a.late[1]}",
+                        f"{100 * a.change_early:+.2f} % / {100 * a.change_late:+.2f} %, growth {100 * a.growth:+.2f} % "
+                        f"+- {100 * a.standard_error:.2f} % (1 SE; runs with per-cycle means: {a.n_managed} managed, "
+                        f"{a.n_unmanaged} unmanaged)" if math.isfinite(a.growth) else
+                        f"- (runs with per-cycle means: {a.n_managed} managed, {a.n_unmanaged} unmanaged)")]))
         _print("wrote " + ", ".join(str(p) for p in paths))
         return 1 if (args.strict and s.verdict != "pass") else 0
     raise ValueError(f"unknown validation suite {args.suite!r}; available: all, section, beam, robofly, "

@@ -91,6 +91,84 @@ def test_the_95_percent_interval_covers_the_true_change(n_m, n_u, rho):
     assert abs(hits / draws - 0.95) < 0.017, hits / draws
 
 
+def _sample(rng, n, mean, sd):
+    """n values with exactly this sample mean and SD (ddof 1)."""
+    x = rng.standard_normal(n)
+    return mean + sd * (x - x.mean()) / x.std(ddof=1)
+
+
+@pytest.mark.parametrize("change, expected", [(0.015, "pass"), (0.05, "fail"), (-0.045, "fail")])
+def test_the_runs_to_decide_are_the_arm_size_at_which_the_verdict_flips(change, expected):
+    """The planning estimate: an unmanaged arm of the estimated size with the same mean and spread
+    decides the verdict (the way the change points), one a few runs smaller does not."""
+    rng = np.random.default_rng(3)
+    m_arm = _sample(rng, 200, 0.9 * (1 + change), 0.02)
+    members = [{"k": k, "managed": [v, 5.0, 1.0, 400]} for k, v in enumerate(m_arm)]
+
+    def with_unmanaged(n):
+        u_arm = _sample(rng, n, 0.9, 0.045)
+        return members + [{"k": 1000 + k, "unmanaged": [v, 6.0, 1.0, 6000]} for k, v in enumerate(u_arm)]
+
+    s = hwe.summarise(with_unmanaged(10))
+    assert s.verdict == "undecided" and s.change == pytest.approx(change, rel=1e-9)
+    n = s.unmanaged_to_decide
+    # var(ln R) = cv_m^2 / n_m + cv_u^2 / n_u at the bar's margin, solved by hand
+    margin = abs(0.03 - abs(change)) / (hwe.Z95 * (1 + change))
+    cv_m, cv_u = 0.02 / (0.9 * (1 + change)), 0.045 / 0.9
+    assert n == pytest.approx(cv_u**2 / (margin**2 - cv_m**2 / 200), rel=1e-9)
+    assert hwe.summarise(with_unmanaged(math.ceil(n))).verdict == expected
+    assert hwe.summarise(with_unmanaged(math.floor(n) - 3)).verdict == "undecided"
+    assert "more" in hwe.to_decide_text(s) and f"{math.ceil(n)} unmanaged" in hwe.to_decide_text(s)
+
+
+def test_the_runs_to_decide_when_no_unmanaged_arm_would_do():
+    rng = np.random.default_rng(5)
+    noisy = [{"k": k, "managed": [v, 5.0, 1.0, 400]} for k, v in enumerate(_sample(rng, 4, 0.9, 0.2))]
+    u = [{"k": 100 + k, "unmanaged": [v, 6.0, 1.0, 6000]} for k, v in enumerate(_sample(rng, 10, 0.9, 0.04))]
+    s = hwe.summarise(noisy + u)
+    assert s.verdict == "undecided" and math.isinf(s.unmanaged_to_decide)
+    assert hwe.to_decide_text(s).startswith("no number")
+    assert math.isnan(hwe.summarise(noisy + u[:1]).unmanaged_to_decide)
+    decided = hwe.summarise([_member(k, 0.9, 0.9 + 0.001 * (k % 3)) for k in range(30)])
+    assert decided.verdict == "pass" and decided.unmanaged_to_decide == 0.0
+
+
+def _cycled(k, arm, lift_cycles):
+    return {"k": k, arm: [float(np.mean(lift_cycles[1:])), 5.0, 1.0, 400],
+            arm + "_cycles": {"lift": list(map(float, lift_cycles)), "drag": [1.0] * len(lift_cycles)}}
+
+
+def test_the_age_trend_recovers_a_bias_that_grows_with_the_wake():
+    """Managed runs whose lift drifts 0.4 % per cycle against the unmanaged runs: the change over
+    cycles 11-20 less that over 2-10 is the drift times the distance of the halves' mean cycles
+    (15.5 - 6 = 9.5 cycles); its standard error agrees with a bootstrap over the runs."""
+    rng = np.random.default_rng(17)
+    cyc = np.arange(1, 21)
+    base = 0.9
+    m_runs = [base * (1 + 0.004 * (cyc - 6)) + 0.05 * rng.standard_normal(20) for _ in range(400)]
+    u_runs = [base + 0.05 * rng.standard_normal(20) for _ in range(400)]
+    members = [_cycled(k, "managed", v) for k, v in enumerate(m_runs)]
+    members += [_cycled(1000 + k, "unmanaged", v) for k, v in enumerate(u_runs)]
+    a = hwe.summarise(members).age
+    assert (a.early, a.late, a.n_managed, a.n_unmanaged) == ((2, 10), (11, 20), 400, 400)
+    assert a.growth == pytest.approx(0.004 * 9.5, abs=3 * a.standard_error)
+    assert a.change_early == pytest.approx(0.0, abs=3 * a.standard_error)
+    m, u = np.array(m_runs), np.array(u_runs)
+
+    def growth(mi, ui):
+        mm, uu = m[mi], u[ui]
+        return mm[:, 10:].mean() / uu[:, 10:].mean() - mm[:, 1:10].mean() / uu[:, 1:10].mean()
+
+    assert growth(np.arange(400), np.arange(400)) == pytest.approx(a.growth, rel=1e-12)
+    boot = [growth(rng.integers(0, 400, 400), rng.integers(0, 400, 400)) for _ in range(1000)]
+    assert a.standard_error == pytest.approx(np.std(boot), rel=0.1)
+
+
+def test_the_age_trend_needs_per_cycle_means_in_both_arms():
+    a = hwe.summarise([_member(k, 0.9, 0.9) for k in range(5)]).age  # records without per-cycle means
+    assert math.isnan(a.growth) and math.isinf(a.standard_error) and (a.n_managed, a.n_unmanaged) == (0, 0)
+
+
 def test_a_drag_change_fails_the_verdict_even_if_lift_passes():
     members = [_member(k, 0.73 + 0.001 * (k % 3), 0.73 + 0.001 * (k % 2), cd_m=1.2 + 0.001 * k, cd_u=1.0 + 0.001 * k)
                for k in range(20)]
@@ -291,16 +369,17 @@ def test_members_in_a_data_dir_are_resumed_and_new_ones_go_to_the_out_dir(tmp_pa
     assert "2 to run" in said[0]  # without the data dir only k = 2 is stored
 
 
-def test_shipped_members_reproduce_on_this_machine():
+@pytest.mark.parametrize("timing", ["advanced", "symmetric", "delayed"])
+def test_shipped_members_reproduce_on_this_machine(timing):
     """The members shipped in validation/ensemble_data are this model's: where the machine gives the
     same fingerprint, re-running the first and the last member's managed run gives the stored numbers
-    to the last bit (the unmanaged runs, 2.5 min each, are covered by the fingerprint)."""
-    members, _ = hwe.stored_members(hwe.DATA_DIR, "advanced", 20, 150, data_dirs=())
+    to the last bit (the unmanaged runs, 2.5-5 min each, are covered by the fingerprint)."""
+    members, _ = hwe.stored_members(hwe.DATA_DIR, timing, 20, 150, data_dirs=())
     if not members:
-        pytest.skip(f"no shipped member under this machine's fingerprint {hwe.model_fingerprint('advanced')}")
+        pytest.skip(f"no shipped member under this machine's fingerprint {hwe.model_fingerprint(timing)}")
     with_managed = sorted(k for k, r in members.items() if r.get("managed"))
     for k in (with_managed[0], with_managed[-1]):
-        here = hwe.run_member("advanced", k, 20, 150, with_unmanaged=False)
+        here = hwe.run_member(timing, k, 20, 150, with_unmanaged=False)
         assert here["managed"] == members[k]["managed"], k
 
 

@@ -117,6 +117,13 @@ def test_wake_management_at_45_deg_over_100_chords():
     assert r.passed, r
 
 
+SYMMETRIC_ENSEMBLE = ("fail: 85 pairs and 215 managed runs alone give lift +3.60 % +- 0.45 %, drag +3.97 % +- 0.47 % "
+                      "(1 SE; the drag's 95 % interval +3.05 .. +4.89 % lies above the bar); the capped merge's "
+                      "lift change grows with the age of the wake (+1.4 % over cycles 2-10, +5.6 % over 11-20)")
+DELAYED_ENSEMBLE = ("undecided: 2 pairs and 98 managed runs alone (lift +9.7 % +- 14.3 %); a run's mean C_L (about "
+                    "0.3) scatters by 18-25 %, so a 3 % bar needs one to a few hundred unmanaged runs of 3 min")
+
+
 @pytest.mark.parametrize("timing", ["advanced"])
 def test_wake_management_over_20_hover_cycles(timing):
     """2-D hover, 20 cycles, one managed / unmanaged pair: merging beyond a chord from the stroke path
@@ -129,12 +136,18 @@ def test_wake_management_over_20_hover_cycles(timing):
     assert r.passed, r
 
 
-def test_wake_management_over_20_hover_cycles_by_the_shipped_ensemble():
-    """The 20-cycle hover bar (advanced rotation) over the ensemble of rotation phases shipped with the
-    package: the 95 % interval of the change of the ensemble mean lift and drag inside +-3 % (measured
-    over 69 pairs and 231 managed runs alone: lift -0.24 % +- 0.98 %, drag -0.93 % +- 0.36 %, 1 SE).
-    The members are this machine kind's (their fingerprint); elsewhere there is nothing to judge."""
-    r = checks.section_hover_wake_ensemble("advanced")
+@pytest.mark.parametrize("timing", [
+    "advanced",
+    pytest.param("symmetric", marks=pytest.mark.xfail(strict=True, reason=SYMMETRIC_ENSEMBLE)),
+    pytest.param("delayed", marks=pytest.mark.xfail(strict=True, reason=DELAYED_ENSEMBLE)),
+])
+def test_wake_management_over_20_hover_cycles_by_the_shipped_ensemble(timing):
+    """The 20-cycle hover bar over the ensemble of rotation phases shipped with the package: the 95 %
+    interval of the change of the ensemble mean lift and drag inside +-3 % (advanced, measured over
+    69 pairs and 231 managed runs alone: lift -0.24 % +- 0.98 %, drag -0.93 % +- 0.36 %, 1 SE). The
+    members are this machine kind's (their fingerprint); elsewhere there is nothing to judge. The
+    xfails are strict: once the shipped members decide a timing, its test says so."""
+    r = checks.section_hover_wake_ensemble(timing)
     if r.data["summary"].n_unmanaged == 0:
         pytest.skip("no shipped ensemble member under this machine's model fingerprint: " + r.detail)
     assert r.passed, r

@@ -536,12 +536,16 @@ def section_hover_wake_ensemble(timing: str) -> CheckResult:
     s = hwe.summarise(list(members.values()))
     reach = max(abs(s.change) + hwe.Z95 * s.standard_error, abs(s.drag_change) + hwe.Z95 * s.drag_standard_error)
     reach = reach if math.isfinite(reach) else math.inf
-    detail = (f"{s.pairs} complete pairs and {s.managed_only} managed runs alone under fingerprint {model} "
-              f"({other} members of another fingerprint or merge setting not used); lift change "
-              f"{100 * s.change:+.2f} % +- "
-              f"{100 * s.standard_error:.2f} %, drag {100 * s.drag_change:+.2f} % +- "
-              f"{100 * s.drag_standard_error:.2f} % (1 SE); managed peak |C_L| above its pair's in "
-              f"{s.peak_managed_above} of {s.pairs}; verdict {s.verdict}")
+    unused = f"{other} members of another fingerprint or merge setting not used"
+    if s.n_managed == 0 or s.n_unmanaged == 0:
+        detail = (f"nothing to judge: {s.n_managed} managed and {s.n_unmanaged} unmanaged runs shipped under "
+                  f"fingerprint {model} ({unused}); run fmav validate hover-wake-ensemble --timing {timing}")
+    else:
+        detail = (f"{s.pairs} complete pairs and {s.managed_only} managed runs alone under fingerprint {model} "
+                  f"({unused}); lift change {100 * s.change:+.2f} % +- {100 * s.standard_error:.2f} %, drag "
+                  f"{100 * s.drag_change:+.2f} % +- {100 * s.drag_standard_error:.2f} % (1 SE); managed peak |C_L| "
+                  f"above its pair's in {s.peak_managed_above} of {s.pairs}; verdict {s.verdict}"
+                  + ("" if s.verdict != "undecided" else f"; to decide: {hwe.to_decide_text(s)}"))
     return _result(f"section.hover_wake_ensemble_{timing}", f"2-D hover, {timing} rotation, 20 cycles, ensemble: "
                    "far end of the 95 % interval of the mean-force change", reach, 0.0, hwe.BAR, "-",
                    s.verdict == "pass", "issue 3 acceptance", "verdict pass (interval inside +-tol)", detail=detail,
@@ -1287,7 +1291,8 @@ register("section.wake_management_5deg", "section", section_wake_management_5)
 register("section.wake_management_45deg", "section", section_wake_management_45, quick=False)
 for _t in ref.WANG_HOVER_PHASES:
     register(f"section.hover_wake_management_{_t}", "section", partial(section_hover_wake_management, _t), quick=False)
-register("section.hover_wake_ensemble_advanced", "section", partial(section_hover_wake_ensemble, "advanced"))
+for _t in ref.WANG_HOVER_PHASES:
+    register(f"section.hover_wake_ensemble_{_t}", "section", partial(section_hover_wake_ensemble, _t))
 register("section.time_step_convergence_45deg", "section", section_time_step_convergence_45, quick=False)
 for _a in QS_FIT_ANGLES:
     register(f"quasi_steady.dickinson_fit_{_a:g}deg", "quasi_steady", partial(qs_dickinson_fit, _a))

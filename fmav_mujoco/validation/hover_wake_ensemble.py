@@ -30,7 +30,7 @@ merge cannot relabel stored runs. Besides the out-dir, the members shipped
 with the package in ``validation/ensemble_data`` (:data:`DATA_DIR`) are read, so the ensemble grows
 across sessions and machines of one kind instead of starting again; new members go to the out-dir
 (point it at that folder in a checkout to add them to the shipped record). The report's check
-``section.hover_wake_ensemble_advanced`` gives the verdict of the shipped members. The figure is the
+``section.hover_wake_ensemble_<timing>`` gives the verdict of the shipped members. The figure is the
 member file's name with ``.png``. Lift coefficients are on U_max = pi f A0 and the chord (per unit
 span); means are over cycles 2 to ``cycles``.
 
@@ -50,8 +50,22 @@ merged vortices lower the lift); cap 0.25: +2.19 % +- 1.30 %; cap 1 with near 0.
 limit 600, hard 1200: +0.34 % +- 1.47 % (60 pairs each). One pair's change scatters with an SD of
 about 11 %, and a pair's managed and unmanaged means are hardly correlated (per-cycle means too,
 from the second cycle on: merging starts within the first), so pairing does not shrink the error.
-The symmetric timing has 10 pairs and 50 managed runs alone so far: lift +1.60 % +- 1.45 %, drag
-+1.95 % +- 1.38 %, undecided; the delayed timing has none.
+Per-cycle means (the managed runs k = 0-59 re-run for them, bit-identical): the lift change is
+-1.6 % +- 1.7 % over cycles 2-10 and +1.6 % +- 2.1 % over 11-20 (:func:`age_trend`: growth +3.2 % +-
+2.8 %).
+
+Symmetric rotation, the check's merge (not tuned on it: the cap was fixed on the advanced timing
+first): 85 pairs (k = 0-84) and 215 managed runs alone; mean C_L managed 0.9132 (SD 0.022),
+unmanaged 0.8815 (SD 0.034); lift +3.60 % +- 0.45 % (95 % +2.7 .. +4.5 %), drag +3.97 % +- 0.47 %
+(+3.1 .. +4.9 %): fail. The change grows with the age of the wake: +1.4 % over cycles 2-10, +5.6 %
+over 11-20 (growth +4.2 % +- 0.9 %); the unmanaged lift falls from cycle to cycle as its wake builds
+up, the merged wake's does not. The runs were stopped by the clock, planned beforehand; the verdict
+turned from undecided to fail at about 83 pairs. With the cap at 1 u_ref c (60 managed runs, post
+hoc, on the same unmanaged runs): lift +1.14 % +- 0.58 %, drag +1.63 % +- 0.60 %, growth +2.3 % +-
+1.1 %; that cap is undecided on the advanced timing (above), so no cap tried passes both.
+Delayed rotation: 2 pairs and 98 managed runs alone; mean C_L about 0.3 with a spread of 18-25 %
+per run (drag 6 %), so its 3 % lift bar needs one to a few hundred unmanaged runs (about 3 min each);
+lift +9.7 % +- 14.3 %, drag -0.8 % +- 0.7 %: undecided.
 """
 
 from __future__ import annotations
@@ -63,7 +77,7 @@ import time
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -84,6 +98,9 @@ class EnsembleSummary:
     cheap arm, see :func:`summarise`); diverged: the k whose managed or unmanaged run diverged (left
     out of both arms); managed, unmanaged: each complete pair's mean C_L (aligned, in order of k);
     n_managed, n_unmanaged: the runs in each arm; mean_managed, mean_unmanaged: each arm's mean C_L;
+    unmanaged_to_decide: the unmanaged arm's size at which what is still undecided would be decided if
+    the present estimates held (:func:`unmanaged_runs_to_decide`; 0 when decided, inf if no size would do);
+    age: the lift change over the earlier and the later half of the cycles (:func:`age_trend`);
     change: of the ensemble mean lift, managed over unmanaged minus 1; standard_error: of ``change``;
     drag_change and drag_standard_error: the same for the mean drag coefficient; peak_managed_above:
     complete pairs whose managed max |C_L| exceeds the unmanaged one; verdict: "pass", "fail" or
@@ -105,6 +122,8 @@ class EnsembleSummary:
     n_unmanaged: int = 0
     mean_managed: float = math.nan
     mean_unmanaged: float = math.nan
+    unmanaged_to_decide: float = math.nan
+    age: AgeTrend | None = None
 
 
 def merge_variant(merge: dict | None) -> tuple[tuple[str, float], ...]:
@@ -282,26 +301,48 @@ def run_member(timing: str, k: int, cycles: int, steps_per_cycle: int, merge: di
     return rec
 
 
-def _ratio_and_error(m: dict[int, float], u: dict[int, float]) -> tuple[float, float]:
-    """Change mean(m) / mean(u) - 1 of two samples keyed by member k, and its standard error (delta
-    method for a ratio of means). The arms may differ in size; where both hold the same k the two
-    values are one pair of runs, and their covariance enters:
+def _ratio_and_error(m: dict[int, float], u: dict[int, float]) -> tuple[float, float, float, float]:
+    """Change mean(m) / mean(u) - 1 of two samples keyed by member k, its standard error (delta
+    method for a ratio of means) and the two means (NaN for an empty sample). The arms may differ in
+    size; where both hold the same k the two values are one pair of runs, and their covariance enters:
     var(ln R) = s_m^2 / (n_m M^2) + s_u^2 / (n_u U^2) - 2 n_o c_mu / (n_m n_u M U), with c_mu the
     sample covariance over the n_o shared members (taken as 0 below 3 of them)."""
     n_m, n_u = len(m), len(u)
-    if n_m == 0 or n_u == 0:
-        return math.nan, math.inf
     mv, uv = np.fromiter(m.values(), float, n_m), np.fromiter(u.values(), float, n_u)
-    mean_m, mean_u = float(mv.mean()), float(uv.mean())
+    mean_m = float(mv.mean()) if n_m else math.nan
+    mean_u = float(uv.mean()) if n_u else math.nan
+    if n_m == 0 or n_u == 0:
+        return math.nan, math.inf, mean_m, mean_u
     change = mean_m / mean_u - 1.0
     if n_m < 2 or n_u < 2:
-        return change, math.inf
+        return change, math.inf, mean_m, mean_u
     var = mv.var(ddof=1) / (n_m * mean_m**2) + uv.var(ddof=1) / (n_u * mean_u**2)
     shared = sorted(set(m) & set(u))
     if len(shared) >= 3:
         cov = float(np.cov([m[k] for k in shared], [u[k] for k in shared])[0, 1])
         var -= 2.0 * len(shared) * cov / (n_m * n_u * mean_m * mean_u)
-    return change, float(abs(1.0 + change) * math.sqrt(max(var, 0.0)))
+    return change, float(abs(1.0 + change) * math.sqrt(max(var, 0.0))), mean_m, mean_u
+
+
+def unmanaged_runs_to_decide(m: dict[int, float], u: dict[int, float], bar: float = BAR) -> float:
+    """A planning estimate: the size of the unmanaged arm at which the 95 % interval of the change
+    would clear the bar (inside it for a pass, wholly outside for a fail), if the change and both
+    arms' relative spreads stayed what the samples ``m``, ``u`` (keyed by member k) show now and the
+    managed arm kept its size; the covariance term is left out (the runs of a pair hardly
+    correlate). inf where no unmanaged arm would do (the managed arm's own error, or a change on
+    the bar, is too large), nan with fewer than 2 runs in an arm. Not a promise: the estimates move
+    as members arrive."""
+    n_m, n_u = len(m), len(u)
+    if n_m < 2 or n_u < 2:
+        return math.nan
+    mv, uv = np.fromiter(m.values(), float, n_m), np.fromiter(u.values(), float, n_u)
+    ratio = mv.mean() / uv.mean()
+    cv_m2, cv_u2 = mv.var(ddof=1) / mv.mean() ** 2, uv.var(ddof=1) / uv.mean() ** 2
+    margin = abs(bar - abs(ratio - 1.0))
+    room = (margin / (Z95 * abs(ratio))) ** 2 - cv_m2 / n_m  # what the unmanaged term may use of var(ln R)
+    if room <= 0.0:
+        return math.inf
+    return float(cv_u2 / room)
 
 
 def verdict(change: float, standard_error: float, bar: float = BAR) -> str:
@@ -340,16 +381,35 @@ def summarise(members: list[dict], bar: float = BAR) -> EnsembleSummary:
         return {int(r["k"]): float(r[key][i]) for r in kept if r.get(key)}
 
     lift_m, lift_u = arm("managed", 0), arm("unmanaged", 0)
-    change, se = _ratio_and_error(lift_m, lift_u)
-    d_change, d_se = _ratio_and_error(arm("managed", 2), arm("unmanaged", 2))
+    change, se, mean_m, mean_u = _ratio_and_error(lift_m, lift_u)
+    d_change, d_se, _, _ = _ratio_and_error(arm("managed", 2), arm("unmanaged", 2))
     lift_v, drag_v = verdict(change, se, bar), verdict(d_change, d_se, bar)
     overall = "fail" if "fail" in (lift_v, drag_v) else "pass" if lift_v == drag_v == "pass" else "undecided"
+    # while undecided, the larger need of lift and drag, each as far as it is undecided itself
+    need = [unmanaged_runs_to_decide(m_, u_, bar) for v_, m_, u_ in ((lift_v, lift_m, lift_u),
+                                                                     (drag_v, arm("managed", 2), arm("unmanaged", 2)))
+            if v_ == "undecided" and overall == "undecided"]
+    to_decide = float(max(need, key=lambda x: (math.isnan(x), x))) if need else 0.0
     above = sum(1 for r in done if r["managed"][1] > r["unmanaged"][1])
     return EnsembleSummary(
         len(done), diverged, np.array([r["managed"][0] for r in done]), np.array([r["unmanaged"][0] for r in done]),
         change, se, d_change, d_se, above, overall, managed_only=len(lift_m) - len(done), n_managed=len(lift_m),
-        n_unmanaged=len(lift_u), mean_managed=float(np.mean(list(lift_m.values()))) if lift_m else math.nan,
-        mean_unmanaged=float(np.mean(list(lift_u.values()))) if lift_u else math.nan)
+        n_unmanaged=len(lift_u), mean_managed=mean_m, mean_unmanaged=mean_u, unmanaged_to_decide=to_decide,
+        age=age_trend(kept))
+
+
+def to_decide_text(s: EnsembleSummary) -> str:
+    """``s.unmanaged_to_decide`` in words, for the CLI and the report."""
+    n = s.unmanaged_to_decide
+    if n == 0.0:
+        return "decided"
+    if math.isnan(n):
+        return "not estimated (fewer than 2 runs in an arm)"
+    if math.isinf(n):
+        return ("no number of unmanaged runs alone, at the present estimates (the managed arm's own error is too "
+                "large, or the change sits on the bar): add managed runs (--managed)")
+    total = max(math.ceil(n), s.n_unmanaged + 1)
+    return f"about {total} unmanaged runs in all ({total - s.n_unmanaged} more), at the present estimates"
 
 
 def load_members(path: Path) -> list[dict]:
@@ -376,8 +436,21 @@ def _init_worker() -> None:
     numba.set_num_threads(1)  # the workers share the cores; no nested threading
 
 
-def _member_job(args: tuple) -> dict:
-    return run_member(*args)
+class _MemberJob(NamedTuple):
+    """The arguments of one :func:`run_member` call, in its order."""
+
+    timing: str
+    k: int
+    cycles: int
+    steps_per_cycle: int
+    merge: dict
+    unmanaged: dict | None
+    with_unmanaged: bool
+    managed: dict | None
+
+
+def _member_job(job: _MemberJob) -> dict:
+    return run_member(*job)
 
 
 def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 70, cycles: int = 20,
@@ -418,7 +491,7 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
         with path.open("a") as f:
             f.write("\n")  # end a line torn by an interrupted write, so the next member starts clean
     reuse = stored_unmanaged(out, timing, cycles, steps_per_cycle, model, data_dirs)
-    jobs = []
+    jobs: list[_MemberJob] = []
     for k in range(n_managed):
         rec = members.get(k, {})
         need_m = "managed" not in rec
@@ -426,11 +499,11 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
         if need_m or need_u:
             own = {n: rec[n] for n in _UNMANAGED_KEYS if n in rec}
             u_stored = own or reuse.get(k)
-            jobs.append((timing, k, int(cycles), int(steps_per_cycle), dict(variant), u_stored,
-                         k < n_pairs or u_stored is not None,
-                         None if need_m else {n: rec[n] for n in _MANAGED_KEYS if n in rec}))
-    n_reuse = sum(1 for job in jobs if job[5] is not None)
-    n_unmanaged = sum(1 for job in jobs if job[6] and job[5] is None)
+            jobs.append(_MemberJob(timing, k, int(cycles), int(steps_per_cycle), dict(variant), u_stored,
+                                   k < n_pairs or u_stored is not None,
+                                   None if need_m else {n: rec[n] for n in _MANAGED_KEYS if n in rec}))
+    n_reuse = sum(1 for job in jobs if job.unmanaged is not None)
+    n_unmanaged = sum(1 for job in jobs if job.with_unmanaged and job.unmanaged is None)
     merge_text = ", merge " + ", ".join(f"{n} {_value_text(v)}" for n, v in variant) if variant else ""
     others = store_dirs(out, data_dirs)[:-1]
     where = f" (in {out} and {', '.join(str(d) for d in others)})" if others else ""
@@ -476,6 +549,57 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
     return summary, [path, fig]
 
 
+@dataclass(frozen=True)
+class AgeTrend:
+    """How the lift change grows with the age of the wake (:func:`age_trend`).
+
+    early, late: the cycles (1-based, inclusive) of the two halves; change_early, change_late: the
+    lift change of the ensemble mean over each half, managed over unmanaged minus 1; growth:
+    change_late - change_early; standard_error: of ``growth``; n_managed, n_unmanaged: the runs
+    with per-cycle means (records written before those were stored lack them)."""
+
+    early: tuple[int, int]
+    late: tuple[int, int]
+    change_early: float
+    change_late: float
+    growth: float
+    standard_error: float
+    n_managed: int
+    n_unmanaged: int
+
+
+def age_trend(members: list[dict]) -> AgeTrend:
+    """Whether the merging's lift change grows as the wake ages: the change of the ensemble mean lift
+    over the later half of the cycles minus that over the earlier half (cycle 1, the start from
+    rest, left out), from the per-cycle means ("<arm>_cycles") of every run that has them (diverged
+    members left out). Standard error by the delta method, with the covariance of a run's two halves
+    within each arm and the arms independent (the runs of a pair hardly correlate)."""
+    kept = [r for r in members if not _diverged(r)]
+
+    def halves(key: str) -> np.ndarray:
+        rows = [r[key + "_cycles"]["lift"] for r in kept if r.get(key) and r.get(key + "_cycles")]
+        return np.asarray(rows, float) if rows else np.empty((0, 0))
+
+    m, u = halves("managed"), halves("unmanaged")
+    n_cyc = m.shape[1] if m.size else u.shape[1] if u.size else 0
+    mid = 1 + (n_cyc - 1) // 2
+    early, late = ((2, mid), (mid + 1, n_cyc)) if n_cyc >= 3 else ((0, 0), (0, 0))
+    if len(m) < 2 or len(u) < 2 or n_cyc < 3 or u.shape[1] != n_cyc:
+        return AgeTrend(early, late, math.nan, math.nan, math.nan, math.inf, len(m), len(u))
+    parts = {}
+    for name, a in (("m", m), ("u", u)):
+        x = np.column_stack([a[:, 1:mid].mean(axis=1), a[:, mid:].mean(axis=1)])  # (early, late) per run
+        parts[name] = (x.mean(axis=0), np.cov(x.T) / len(x))
+    (me, ml), cov_m = parts["m"]
+    (ue, ul), cov_u = parts["u"]
+    # growth = ml / ul - me / ue; gradients in (early, late) order
+    g_m = np.array([-1.0 / ue, 1.0 / ul])
+    g_u = np.array([me / ue**2, -ml / ul**2])
+    var = float(g_m @ cov_m @ g_m + g_u @ cov_u @ g_u)
+    c_e, c_l = me / ue - 1.0, ml / ul - 1.0
+    return AgeTrend(early, late, float(c_e), float(c_l), float(c_l - c_e), math.sqrt(max(var, 0.0)), len(m), len(u))
+
+
 def running_change(members: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(members, change, standard error) of the ensemble after each member in order of k, from the
     second complete pair on."""
@@ -492,14 +616,15 @@ def running_change(members: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 def plot_ensemble(summary: EnsembleSummary, members: list[dict], png_path: Path, timing: str, bar: float = BAR,
                   variant: str = "") -> Path:
-    """PNG at ``png_path``: the members' paired lift changes, and the ensemble change +- 1.96 SE as
-    members accrue; ``variant`` (e.g. "merge limit 600, hard 1200") goes into the title."""
+    """PNG at ``png_path``: the members' paired lift changes, the ensemble change +- 1.96 SE as
+    members accrue, and each arm's ensemble mean lift per cycle (the runs with per-cycle means);
+    ``variant`` (e.g. "merge limit 600, hard 1200") goes into the title."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (ax0, ax1, ax2) = plt.subplots(1, 3, figsize=(16, 4.2))
     if summary.pairs:
         paired = 100.0 * (summary.managed / summary.unmanaged - 1.0)
         ax0.hist(paired, bins=max(5, min(25, summary.pairs // 2)), color="0.6", edgecolor="k")
@@ -524,6 +649,23 @@ def plot_ensemble(summary: EnsembleSummary, members: list[dict], png_path: Path,
     ax1.set_ylim(-lim, lim)
     ax1.set_title(f"verdict: {summary.verdict}")
     ax1.legend(fontsize=8)
+    kept = [r for r in members if not _diverged(r)]
+    for i, arm in enumerate(("managed", "unmanaged")):
+        rows = [r[arm + "_cycles"]["lift"] for r in kept if r.get(arm) and r.get(arm + "_cycles")]
+        if len(rows) >= 2:
+            a = np.asarray(rows, float)
+            mean, se_c = a.mean(axis=0), a.std(axis=0, ddof=1) / math.sqrt(len(a))
+            cyc = np.arange(1, a.shape[1] + 1)
+            ax2.fill_between(cyc, mean - Z95 * se_c, mean + Z95 * se_c, color=f"C{i}", alpha=0.2)
+            ax2.plot(cyc, mean, f"C{i}o-", ms=3, label=f"{arm} ({len(a)} runs)")
+    ax2.set_xlabel("cycle")
+    ax2.set_ylabel("ensemble mean C_L of the cycle (95 % band)")
+    age = summary.age
+    ax2.set_title("lift change by wake age: " + (
+        f"{100 * age.change_early:+.1f} % (cycles {age.early[0]}-{age.early[1]}), {100 * age.change_late:+.1f} % "
+        f"({age.late[0]}-{age.late[1]})" if age is not None and math.isfinite(age.growth) else "-"), fontsize=9)
+    if ax2.lines:
+        ax2.legend(fontsize=8)
     fig.suptitle(f"2-D hover ({timing} rotation): merged{' (' + variant + ')' if variant else ''} against "
                  "unmanaged wake, ensemble over rotation phase")
     fig.tight_layout()
