@@ -121,7 +121,7 @@ SYMMETRIC_ENSEMBLE = ("fail: 85 pairs and 215 managed runs alone give lift +3.60
                       "(1 SE; the drag's 95 % interval +3.05 .. +4.89 % lies above the bar); the capped merge's "
                       "lift change grows with the age of the wake (+1.4 % over cycles 2-10, +5.6 % over 11-20)")
 DELAYED_ENSEMBLE = ("undecided: 2 pairs and 98 managed runs alone (lift +9.7 % +- 14.3 %); a run's mean C_L (about "
-                    "0.3) scatters by 18-25 %, so a 3 % bar needs one to a few hundred unmanaged runs of 3 min")
+                    "0.3) scatters by 18-25 %, so a 3 % bar needs about 2000 managed and 150-300 unmanaged runs")
 
 
 @pytest.mark.parametrize("timing", ["advanced"])

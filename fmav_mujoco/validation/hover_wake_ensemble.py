@@ -64,8 +64,8 @@ turned from undecided to fail at about 83 pairs. With the cap at 1 u_ref c (60 m
 hoc, on the same unmanaged runs): lift +1.14 % +- 0.58 %, drag +1.63 % +- 0.60 %, growth +2.3 % +-
 1.1 %; that cap is undecided on the advanced timing (above), so no cap tried passes both.
 Delayed rotation: 2 pairs and 98 managed runs alone; mean C_L about 0.3 with a spread of 18-25 %
-per run (drag 6 %), so its 3 % lift bar needs one to a few hundred unmanaged runs (about 3 min each);
-lift +9.7 % +- 14.3 %, drag -0.8 % +- 0.7 %: undecided.
+per run (drag 6 %), so even at no bias its 3 % lift bar needs about 2000 managed runs (4 s each) and
+150-300 unmanaged ones (3 min each); lift +9.7 % +- 14.3 %, drag -0.8 % +- 0.7 %: undecided.
 """
 
 from __future__ import annotations
