@@ -382,12 +382,12 @@ def summarise(members: list[dict], bar: float = BAR) -> EnsembleSummary:
 
     lift_m, lift_u = arm("managed", 0), arm("unmanaged", 0)
     change, se, mean_m, mean_u = _ratio_and_error(lift_m, lift_u)
-    d_change, d_se, _, _ = _ratio_and_error(arm("managed", 2), arm("unmanaged", 2))
+    drag_m, drag_u = arm("managed", 2), arm("unmanaged", 2)
+    d_change, d_se, _, _ = _ratio_and_error(drag_m, drag_u)
     lift_v, drag_v = verdict(change, se, bar), verdict(d_change, d_se, bar)
     overall = "fail" if "fail" in (lift_v, drag_v) else "pass" if lift_v == drag_v == "pass" else "undecided"
     # while undecided, the larger need of lift and drag, each as far as it is undecided itself
-    need = [unmanaged_runs_to_decide(m_, u_, bar) for v_, m_, u_ in ((lift_v, lift_m, lift_u),
-                                                                     (drag_v, arm("managed", 2), arm("unmanaged", 2)))
+    need = [unmanaged_runs_to_decide(m_, u_, bar) for v_, m_, u_ in ((lift_v, lift_m, lift_u), (drag_v, drag_m, drag_u))
             if v_ == "undecided" and overall == "undecided"]
     to_decide = float(max(need, key=lambda x: (math.isnan(x), x))) if need else 0.0
     above = sum(1 for r in done if r["managed"][1] > r["unmanaged"][1])
@@ -549,6 +549,14 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
     return summary, [path, fig]
 
 
+def cycle_lifts(members: list[dict], arm: str) -> np.ndarray:
+    """(runs, cycles) array of the per-cycle mean C_L of ``arm`` ("managed" or "unmanaged") over the
+    members that stored them, diverged members left out; shape (0, 0) if none did."""
+    rows = [r[arm + "_cycles"]["lift"] for r in members
+            if not _diverged(r) and r.get(arm) and r.get(arm + "_cycles")]
+    return np.asarray(rows, float) if rows else np.empty((0, 0))
+
+
 @dataclass(frozen=True)
 class AgeTrend:
     """How the lift change grows with the age of the wake (:func:`age_trend`).
@@ -574,13 +582,7 @@ def age_trend(members: list[dict]) -> AgeTrend:
     rest, left out), from the per-cycle means ("<arm>_cycles") of every run that has them (diverged
     members left out). Standard error by the delta method, with the covariance of a run's two halves
     within each arm and the arms independent (the runs of a pair hardly correlate)."""
-    kept = [r for r in members if not _diverged(r)]
-
-    def halves(key: str) -> np.ndarray:
-        rows = [r[key + "_cycles"]["lift"] for r in kept if r.get(key) and r.get(key + "_cycles")]
-        return np.asarray(rows, float) if rows else np.empty((0, 0))
-
-    m, u = halves("managed"), halves("unmanaged")
+    m, u = cycle_lifts(members, "managed"), cycle_lifts(members, "unmanaged")
     n_cyc = m.shape[1] if m.size else u.shape[1] if u.size else 0
     mid = 1 + (n_cyc - 1) // 2
     early, late = ((2, mid), (mid + 1, n_cyc)) if n_cyc >= 3 else ((0, 0), (0, 0))
@@ -649,11 +651,9 @@ def plot_ensemble(summary: EnsembleSummary, members: list[dict], png_path: Path,
     ax1.set_ylim(-lim, lim)
     ax1.set_title(f"verdict: {summary.verdict}")
     ax1.legend(fontsize=8)
-    kept = [r for r in members if not _diverged(r)]
     for i, arm in enumerate(("managed", "unmanaged")):
-        rows = [r[arm + "_cycles"]["lift"] for r in kept if r.get(arm) and r.get(arm + "_cycles")]
-        if len(rows) >= 2:
-            a = np.asarray(rows, float)
+        a = cycle_lifts(members, arm)
+        if len(a) >= 2:
             mean, se_c = a.mean(axis=0), a.std(axis=0, ddof=1) / math.sqrt(len(a))
             cyc = np.arange(1, a.shape[1] + 1)
             ax2.fill_between(cyc, mean - Z95 * se_c, mean + Z95 * se_c, color=f"C{i}", alpha=0.2)
