@@ -261,10 +261,14 @@ def test_merge_variants_are_named_by_what_differs_from_the_check():
         "hover_wake_ensemble_advanced_20cycles_150steps_merge-hard1200-limit600.jsonl"
     assert hwe.member_path("d", "advanced", 20, 150, {"limit": 300}).name == \
         "hover_wake_ensemble_advanced_20cycles_150steps.jsonl"
+    # the earlier hard rule, as a variant of today's check
+    assert hwe.member_path("d", "advanced", 20, 150, {"hard_rule": "oldest", "hard": 600}).name == \
+        "hover_wake_ensemble_advanced_20cycles_150steps_merge-hard600-hard_ruleoldest.jsonl"
 
 
 @pytest.mark.parametrize("merge", [{"window": 5}, {"limit": 0}, {"limit": 2.5}, {"hard": 100}, {"near": -1.0},
-                                   {"near": math.nan}, {"gamma_max": 0.0}, {"gamma_max": math.nan}])
+                                   {"near": math.nan}, {"gamma_max": 0.0}, {"gamma_max": math.nan},
+                                   {"hard_rule": "youngest"}, {"gamma_max": "0.5"}])
 def test_bad_merge_variants_raise(tmp_path, merge):
     with pytest.raises(ValueError):
         hwe.run_ensemble(tmp_path, n_pairs=2, cycles=2, steps_per_cycle=40, merge=merge)
@@ -291,6 +295,20 @@ def test_a_merge_variant_reuses_the_stored_unmanaged_runs_and_matches_a_full_run
         assert rec["managed"][3] < stored[rec["k"]]["managed"][3]  # the variant merged, the check's did not
         assert rec["managed"][0] != stored[rec["k"]]["managed"][0]
     assert s.pairs == 2 and s.unmanaged.tolist() == [stored[k]["unmanaged"][0] for k in (0, 1)]
+
+
+def test_cli_hard_rule_variant(tmp_path, capsys):
+    """--merge-hard-rule: the earlier rule as a variant (its records name it), a rule that does not
+    exist a clear error."""
+    assert cli.main(["validate", "hover-wake-ensemble", "--pairs", "2", "--cycles", "2", "--out-dir", str(tmp_path),
+                     "--merge-limit", "100", "--merge-hard", "140", "--merge-hard-rule", "oldest"]) == 0
+    assert "merge hard 140, hard_rule oldest, limit 100" in capsys.readouterr().out
+    variant = {"limit": 100, "hard": 140, "hard_rule": "oldest"}
+    members = hwe.load_members(hwe.member_path(tmp_path, "advanced", 2, 150, variant))
+    assert len(members) == 2 and all(r["settings"]["hard_rule"] == "oldest" and r["merge"] == variant for r in members)
+    assert cli.main(["validate", "hover-wake-ensemble", "--pairs", "2", "--cycles", "2", "--out-dir", str(tmp_path),
+                     "--merge-hard-rule", "youngest"]) == 2
+    assert "hard_rule" in capsys.readouterr().err
 
 
 def test_cli_merge_variant(tmp_path, capsys):

@@ -117,36 +117,38 @@ def test_wake_management_at_45_deg_over_100_chords():
     assert r.passed, r
 
 
-SYMMETRIC_ENSEMBLE = ("fail: 85 pairs and 215 managed runs alone give lift +3.60 % +- 0.45 %, drag +3.97 % +- 0.47 % "
-                      "(1 SE; the drag's 95 % interval +3.05 .. +4.89 % lies above the bar); the capped merge's "
-                      "lift change grows with the age of the wake (+1.4 % over cycles 2-10, +5.6 % over 11-20)")
-DELAYED_ENSEMBLE = ("undecided: 2 pairs and 98 managed runs alone (lift +9.7 % +- 14.3 %); a run's mean C_L (about "
-                    "0.3) scatters by 18-25 %, so a 3 % bar needs about 2000 managed and 150-300 unmanaged runs")
+DELAYED_ENSEMBLE = ("undecided: 28 pairs and 272 managed runs alone (lift -3.9 % +- 3.9 %, drag +0.0 % +- 0.9 %, "
+                    "1 SE); a run's mean C_L (about 0.3) scatters by 18-25 %, so a 3 % bar needs 150-300 "
+                    "unmanaged runs")
 
 
 @pytest.mark.parametrize("timing", ["advanced"])
 def test_wake_management_over_20_hover_cycles(timing):
-    """2-D hover, 20 cycles, one managed / unmanaged pair: merging beyond a chord from the stroke path
-    with merged vortices capped at 0.5 u_ref c keeps the count <= 1000 (unmanaged > 6000), the mean
-    lift and drag within 3 % of the unmanaged run's (measured +1.6 %, -0.7 %) and no new spikes (max
-    |C_L| 4.93 against 6.29). One pair scatters with an SD of about 11 % (chaotic flow), so its means
-    pass by luck as much as by merit: the acceptance on the means is the ensemble test below. One
-    timing only: the unmanaged run costs 2.5 min of one core (the check registers all three)."""
+    """2-D hover, 20 cycles, one managed / unmanaged pair: merging beyond a chord from the stroke path,
+    merged vortices capped at 0.5 u_ref c and the farthest vortex merging above 1000 keeps the count at
+    <= 1000 (unmanaged > 6000), and the managed run has no spike beyond twice the unmanaged run's
+    largest |C_L| (measured 5.88 against 6.29). Its mean lift and drag are not asserted: one pair
+    scatters with an SD of about 11 % (this one: +11 % lift, +6 % drag), so the 3 % bar is the
+    ensemble test's below. One timing only: the unmanaged run costs 2.5 min of one core (the check
+    registers all three)."""
     r = checks.section_hover_wake_management(timing)
     assert r.passed, r
+    assert np.isfinite(r.data["cl"]).all() and r.data["cl"].size == r.data["cl_free"].size == 3000
 
 
 @pytest.mark.parametrize("timing", [
     "advanced",
-    pytest.param("symmetric", marks=pytest.mark.xfail(strict=True, reason=SYMMETRIC_ENSEMBLE)),
+    "symmetric",
     pytest.param("delayed", marks=pytest.mark.xfail(strict=True, reason=DELAYED_ENSEMBLE)),
 ])
 def test_wake_management_over_20_hover_cycles_by_the_shipped_ensemble(timing):
-    """The 20-cycle hover bar over the ensemble of rotation phases shipped with the package: the 95 %
-    interval of the change of the ensemble mean lift and drag inside +-3 % (advanced, measured over
-    69 pairs and 231 managed runs alone: lift -0.24 % +- 0.98 %, drag -0.93 % +- 0.36 %, 1 SE). The
-    members are this machine kind's (their fingerprint); elsewhere there is nothing to judge. The
-    xfails are strict: once the shipped members decide a timing, its test says so."""
+    """The 20-cycle hover bar over the ensemble of rotation phases shipped with the package, with the
+    check's merge (the farthest vortex merging above 1000): the 95 % interval of the change of the
+    ensemble mean lift and drag inside +-3 % (1 SE: advanced, 69 pairs and 231 managed runs alone,
+    lift -0.34 % +- 0.98 %, drag -0.62 % +- 0.38 %; symmetric, 85 pairs and 215 managed runs alone,
+    lift -0.16 % +- 0.46 %, drag +0.06 % +- 0.48 %). The members are this machine kind's (their
+    fingerprint); elsewhere there is nothing to judge. The xfail is strict: once the shipped members
+    decide the delayed timing, its test says so."""
     r = checks.section_hover_wake_ensemble(timing)
     if r.data["summary"].n_unmanaged == 0:
         pytest.skip("no shipped ensemble member under this machine's model fingerprint: " + r.detail)
@@ -432,3 +434,90 @@ def test_the_lag_spreads_an_orbit_like_a_forward_euler_step_of_tau():
     # (a fifth as much): the step, not the model, set the spreading
     plain, _ = _corotating_pair_separation(tau / 8, 0.0, t_end)
     assert abs(plain / spread(tau / 8) - 1.0) < 0.01
+
+
+def _far_merge(gam_far: float, gam_nbr: float, gamma_max: float, n_extra: int = 0):
+    """One call of the amalgamation on a hand-placed wake above its hard count (plate at rest at the
+    origin, c = 1 m, u_ref = 1 m/s, so circulations are in u_ref c; Spalart's criterion made too strict
+    to merge anything): the 4 newest vortices and one 0.8 chords from the plate end (inside ``near``)
+    sit by the plate, a pair (+0.2, -0.2) 30 chords off, and the farthest vortex (gam_far) 40 chords off
+    with a neighbour (gam_nbr) 0.5 chords nearer; n_extra more vortices of alternating sign 20 chords
+    off make the count exceed the hard count by n_extra + 1."""
+    from fmav_mujoco.aero import vortex_kernels as vk
+
+    far = [40.0 + 0.0j, 39.5 + 0.0j, 30.0 + 0.0j, 30.0 + 1.5j] + [complex(20.0, 2.0 * j) for j in range(n_extra)]
+    z = np.array([1.3 + 0.0j, *far, 0.2 + 0.3j, 0.3 + 0.3j, -0.2 + 0.3j, -0.3 + 0.3j], dtype=np.complex128)
+    gam = np.array([0.1, gam_far, gam_nbr, 0.2, -0.2] + [(-1.0) ** j * 0.01 for j in range(n_extra)]
+                   + [0.05, -0.05, 0.05, -0.05])
+    n = z.size
+    hard = n - 1 - n_extra
+    sec = VortexSection(C, 0.01, u_ref=1.0, merge=Amalgamation(limit=hard, hard=hard, v0=1e-30, near=1.0,
+                                                              gamma_max=gamma_max, hard_rule="farthest"))
+    st = np.zeros(vk.N_STATE)
+    st[vk.S_LAST_TE], st[vk.S_LAST_LE] = n - 2, n - 1
+    zc, rot, a = 0.0j, 1.0 + 0.0j, 0.25 * C
+    zeta_c = np.array([vk.to_circle(zk, a) for zk in z])
+    z0, g0 = z.copy(), gam.copy()
+    n_new = vk._merge_old(z, gam, np.zeros(n, dtype=np.int8), n, st, zc, rot, a, C, sec.params, zeta_c)
+    return z0, g0, z[:n_new].copy(), gam[:n_new].copy(), hard
+
+
+def test_above_the_hard_count_the_farthest_vortex_merges_with_its_nearest_neighbour():
+    """hard_rule "farthest": one vortex over the hard count, and the farthest (40 chords off) merges with
+    its neighbour 0.5 chords away, not with the pair 10 chords nearer the plate, and nothing inside
+    ``near`` moves. Same sign within the cap: at the circulation centroid (sum G and sum G z conserved
+    exactly). Same sign over the cap: the neighbour is skipped for the next nearest, of either sign."""
+    z0, g0, z, gam, hard = _far_merge(0.3, 0.2, gamma_max=1.0)
+    assert z.size == hard
+    assert math.isclose(gam.sum(), g0.sum(), rel_tol=0, abs_tol=1e-15)
+    assert abs((gam * z).sum() - (g0 * z0).sum()) < 1e-13
+    merged = np.flatnonzero(np.isclose(gam, 0.5))
+    assert merged.size == 1 and abs(z[merged[0]] - (0.3 * 40.0 + 0.2 * 39.5) / 0.5) < 1e-13
+    np.testing.assert_array_equal(z[[0, -4, -3, -2, -1]], z0[[0, -4, -3, -2, -1]])  # the kept region
+    np.testing.assert_array_equal(np.sort_complex(z[1:-4]), np.sort_complex([z[merged[0]], 30.0, 30.0 + 1.5j]))
+    # over the cap (0.3 + 0.2 > 0.4): the next nearest is the -0.2 at 30 + 1.5j (10.1 chords), as the
+    # +0.2 at 30 (10 chords) is over the cap as well; at the |G|-weighted point, circulation conserved
+    z0, g0, z, gam, hard = _far_merge(0.3, 0.2, gamma_max=0.4)
+    assert z.size == hard and math.isclose(gam.sum(), g0.sum(), rel_tol=0, abs_tol=1e-15)
+    merged = np.flatnonzero(np.isclose(gam, 0.1) & (np.abs(z) > 2.0))
+    assert merged.size == 1
+    assert abs(z[merged[0]] - (0.3 * 40.0 + 0.2 * (30.0 + 1.5j)) / 0.5) < 1e-12
+
+
+def test_the_farthest_rule_brings_the_count_down_to_the_hard_count_in_one_call():
+    """Several over: as many merges (up to 8 per call) as it takes, each of the then farthest vortex."""
+    _, g0, z, gam, hard = _far_merge(0.3, -0.2, gamma_max=1.0, n_extra=4)
+    assert z.size == hard and math.isclose(gam.sum(), g0.sum(), rel_tol=0, abs_tol=1e-15)
+    assert np.abs(z).max() < 40.0  # the farthest went first
+
+
+def test_a_bad_hard_rule_raises():
+    with pytest.raises(ValueError, match="hard_rule"):
+        VortexSection(1.0, 0.01, merge=Amalgamation(hard_rule="youngest"))
+
+
+def test_kelvin_holds_through_the_farthest_rules_opposite_sign_merges():
+    """Kelvin (total circulation from the far velocity field zero to 1e-12 of the shed |Gamma|) through
+    the farthest rule's merges, many of them joining vortices of opposite sign (the nearest neighbour
+    of the farthest vortex is often one): the wake's sum |Gamma| falls to a third of what was shed
+    (same-sign merges keep it), and the count stays at the hard one."""
+    from fmav_mujoco.aero import vortex_kernels as vk
+
+    sec = VortexSection(C, 0.02, rho=checks.RHO, lev="kutta", u_ref=U, substep_tol=0.01,
+                        merge=Amalgamation(limit=120, hard=160, hard_rule="farthest"))
+    mot = impulsive_start(U, 45.0, C)
+    sec.start(mot(0.0))
+    shed = 0.0
+    worst = 0.0
+    counts = []
+    for i in range(300):
+        row = sec.step(mot((i + 1) * 0.02))
+        shed += abs(row[vk.O_GAM_TE]) + abs(row[vk.O_GAM_LE])
+        counts.append(sec.n)
+        if i % 30 == 29:
+            z, gam, _ = sec.vortices()
+            total = checks._far_field_circulation(sec, radius=4.0 * np.abs(z).max())
+            worst = max(worst, abs(total) / np.abs(gam).sum())
+    assert worst < 1e-12
+    assert max(counts) <= 160 and min(counts[-50:]) >= 150
+    assert np.abs(sec.vortices()[1]).sum() < 0.5 * shed  # opposite-sign merges took place

@@ -68,9 +68,10 @@ Motion = Callable[[float], PlateState]
 class Amalgamation:
     """Spalart (1988) merging of old wake vortices (aero.md 4).
 
-    limit: merging starts above this many vortices; hard: above this count the oldest vortex merges
-    with its best same-sign partner whatever the criterion (bounds the cost); v0: tolerance of the
-    criterion (dimensionless: circulations in u_ref c, lengths in chords); d0: length offset, chords;
+    limit: merging starts above this many vortices; hard: above this count merging no longer waits
+    for the criterion (bounds the count and the cost; which vortex merges: ``hard_rule``); v0:
+    tolerance of the criterion (dimensionless: circulations in u_ref c, lengths in chords); d0:
+    length offset, chords;
     window: how many of the next-oldest vortices are candidates; near: vortices closer than this
     to the plate (chords, from the plate's ends) are never merged.
 
@@ -84,6 +85,17 @@ class Amalgamation:
     passes over an oldest vortex without a partner. Without a cap, amalgamating a hover wake for 20
     cycles concentrates it into a few vortices of 10-40 u_ref c (the strongest unmanaged one is ~0.4)
     whose self-induced speed carries them back into the plate: force spikes, a biased mean lift.
+
+    hard_rule: what happens above the hard count. "oldest" (Spalart's order): the oldest vortex
+    beyond ``near`` merges with its best same-sign partner among the next ``window`` whatever the
+    criterion, or, if none is left under the cap, with the nearest one of either sign. "farthest":
+    the criterion keeps deciding the merges of the oldest vortices, and the vortex farthest from the
+    kept region (plate, and swept band if set) merges with the nearest vortex beyond ``near`` it may
+    join: any of the opposite sign, one of the same sign only while the merged one stays within the
+    cap. An opposite-sign merge conserves circulation but not the pair's impulse; done at the far end
+    of the wake, where a vortex's influence on the plate is least, rather than on the oldest vortex
+    wherever it is. A capped wake needs such merges to stay bounded: its sum |G| grows by what every
+    stroke sheds.
     """
 
     limit: int = 200
@@ -94,12 +106,15 @@ class Amalgamation:
     near: float = 0.0
     sweep: tuple[float, float, float, float] | None = None
     gamma_max: float = math.inf
+    hard_rule: str = "oldest"
 
 
 #: pair-sum precision -> dtype of the float scratch the sums run in (see ``VortexSection``)
 PRECISIONS = {"double": np.float64, "single": np.float32}
 _LEV = {"kutta": vk.LEV_ALWAYS, "lesp": vk.LEV_LESP, "none": vk.LEV_NEVER}
 _SCHEMES = {"euler": vk.SCHEME_EULER, "rk2": vk.SCHEME_RK2}
+#: Amalgamation.hard_rule -> kernel code: which vortex merges above the hard count
+HARD_RULES = {"oldest": vk.HARD_OLDEST, "farthest": vk.HARD_FARTHEST}
 
 
 class SectionHistory:
@@ -290,6 +305,7 @@ class VortexSection:
             p[vk.P_SWEEP_ON] = 1.0
             p[vk.P_SWEEP_X0], p[vk.P_SWEEP_Y0], p[vk.P_SWEEP_X1], p[vk.P_SWEEP_Y1] = m.sweep
         p[vk.P_MERGE_GMAX] = m.gamma_max if math.isfinite(m.gamma_max) else 0.0  # 0: no cap
+        p[vk.P_MERGE_HARD_RULE] = HARD_RULES[m.hard_rule]
         p[vk.P_VMAX] = vmax_factor * u_ref
         p[vk.P_TE_SHED] = 1.0 if te_shedding else 0.0
         p[vk.P_CAPTURE] = 1.0 if capture else 0.0
@@ -387,7 +403,7 @@ class VortexSection:
 
 
 def _check_merge(m: Amalgamation) -> None:
-    """ValueError for an Amalgamation with bad new fields (sweep, gamma_max)."""
+    """ValueError for an Amalgamation with bad new fields (sweep, gamma_max, hard_rule)."""
     if not isinstance(m, Amalgamation):
         raise ValueError(f"merge = {m!r} must be an Amalgamation or None")
     if m.sweep is not None:
@@ -401,6 +417,8 @@ def _check_merge(m: Amalgamation) -> None:
     g = m.gamma_max
     if not (isinstance(g, (int, float)) and not math.isnan(g) and g > 0):
         raise ValueError(f"Amalgamation.gamma_max = {g!r} must be > 0 (u_ref c; inf: no cap)")
+    if m.hard_rule not in HARD_RULES:
+        raise ValueError(f"Amalgamation.hard_rule = {m.hard_rule!r}; allowed: {sorted(HARD_RULES)}")
 
 
 def _check_state(state: PlateState, what: str, label: str) -> np.ndarray:

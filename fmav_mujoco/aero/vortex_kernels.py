@@ -27,7 +27,9 @@ P_SUB_TOL, P_SUB_MAX, P_MERGE_V0, P_MERGE_D0, P_MERGE_LIMIT, P_MERGE_HARD, P_MER
 P_TE_SHED, P_CAPTURE, P_MERGE_NEAR, P_DECAY, P_DROP, P_NASCENT_ANGLE, P_WALL_CORE = 17, 18, 19, 20, 21, 22, 23
 P_SWEEP_ON, P_SWEEP_X0, P_SWEEP_Y0, P_SWEEP_X1, P_SWEEP_Y1, P_MERGE_GMAX = 24, 25, 26, 27, 28, 29
 P_LAG = 30  # orbit lag tau of the Euler scheme, s (see _section_step)
-N_PARAMS = 31
+P_MERGE_HARD_RULE = 31  # which vortex merges above the hard count (HARD_OLDEST, HARD_FARTHEST; see _merge_old)
+N_PARAMS = 32
+HARD_OLDEST, HARD_FARTHEST = 0, 1
 LEV_ALWAYS, LEV_LESP, LEV_NEVER = 0, 1, 2
 SCHEME_EULER, SCHEME_RK2 = 0, 1
 
@@ -324,10 +326,12 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
     The oldest vortex at least ``near`` chords from the plate merges into the same-sign vortex
     (also beyond ``near``) among the next ``window`` that minimises
     |G_j G_k|/|G_j + G_k| |z_j - z_k| / ((D0 + d_j)^1.5 (D0 + d_k)^1.5) (d: distance from the plate,
-    all in chords, G in U_ref c), if that is below V0 -- or unconditionally above the hard cap, where
-    a vortex with no same-sign candidate merges with the nearest one of either sign (placed at the
-    |G|-weighted centroid). Vortices of zero circulation are dropped. Circulation is conserved, and
-    sum G z for same-sign merges; the change of the pair impulse is booked as artificial.
+    all in chords, G in U_ref c), if that is below V0. Above the hard count, with the hard rule
+    HARD_OLDEST, the criterion is waived and an oldest vortex with no same-sign candidate merges with
+    the nearest one of either sign (placed at the |G|-weighted centroid); with HARD_FARTHEST the
+    criterion always holds and ``_merge_farthest`` brings the count down to the hard count.
+    Vortices of zero circulation are dropped. Circulation is conserved, and sum G z for same-sign
+    merges; the change of the pair impulse is booked as artificial.
 
     With a swept segment (``Amalgamation.sweep``) the distances d and ``near`` count from the plate's
     stroke path as well (see ``_merge_dist``), no merged vortex is placed within ``near`` of it, and
@@ -341,12 +345,12 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
     d0 = prm[P_MERGE_D0]
     uref = prm[P_U_REF]
     rho = prm[P_RHO]
-    conj_rot = rot.conjugate()
     near = prm[P_MERGE_NEAR]
     gmax = prm[P_MERGE_GMAX] * uref * c if prm[P_MERGE_GMAX] > 0.0 else math.inf  # 0: no cap
     # with a swept segment or a strength cap the search moves on past an oldest vortex that finds no
     # partner (a saturated one, say) to the next one; else it stops there (Spalart's oldest first)
     skip_on = prm[P_SWEEP_ON] != 0.0 or prm[P_MERGE_GMAX] > 0.0
+    rule = int(prm[P_MERGE_HARD_RULE])
     start = 0
     merges = 0
     while n > limit and merges < 8:
@@ -390,37 +394,89 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
             if metric < best_m:
                 best_m = metric
                 best = k
-        if best < 0 and n > hard and nearest >= 0:
+        if best < 0 and n > hard and nearest >= 0 and rule == HARD_OLDEST:
             # no same-sign partner within the window: above the hard cap the nearest one takes it
             # (circulation-weighted by magnitude, so the merged vortex stays between the two)
             best = nearest
-        if best < 0 or (best_m > v0 and n <= hard):
+        if best < 0 or (best_m > v0 and (n <= hard or rule == HARD_FARTHEST)):
             if skip_on:
                 start = i + 1
                 continue
             break
-        k = best
-        zi_h = (z[i] - zc) * conj_rot
-        zk_h = (z[k] - zc) * conj_rot
-        zi_c = zeta_c[i]
-        zk_c = zeta_c[k]
-        before = gam[i] * pair_impulse(zi_c, a) + gam[k] * pair_impulse(zk_c, a)
-        before_pi = gam[i] * pair_angular(zi_c, zi_h, a) + gam[k] * pair_angular(zk_c, zk_h, a)
-        g = gam[i] + gam[k]
-        znew = _merged_position(z[i], gam[i], z[k], gam[k])
-        zn_h = (znew - zc) * conj_rot
-        zn_c = to_circle(zn_h, a)
-        after = g * pair_impulse(zn_c, a)
-        after_pi = g * pair_angular(zn_c, zn_h, a)
-        jump = -1j * rho * rot * (after - before)
-        st[S_ART_RE] += jump.real
-        st[S_ART_IM] += jump.imag
-        st[S_ART_PI] += rho * (after_pi - before_pi)
-        z[k] = znew
-        gam[k] = g
-        zeta_c[k] = zn_c
-        n = _drop(z, gam, edge, n, i, st, zeta_c)
+        n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
         merges += 1
+    if rule == HARD_FARTHEST:
+        n = _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax)
+    return n
+
+
+@njit(cache=True, fastmath=False)
+def _merge_pair(z, gam, edge, n, st, i, k, zc, rot, a, rho, zeta_c):
+    """Merge vortex i into vortex k (at ``_merged_position``), book the change of the pair impulse
+    as artificial, drop i; returns the new count."""
+    conj_rot = rot.conjugate()
+    zi_h = (z[i] - zc) * conj_rot
+    zk_h = (z[k] - zc) * conj_rot
+    zi_c = zeta_c[i]
+    zk_c = zeta_c[k]
+    before = gam[i] * pair_impulse(zi_c, a) + gam[k] * pair_impulse(zk_c, a)
+    before_pi = gam[i] * pair_angular(zi_c, zi_h, a) + gam[k] * pair_angular(zk_c, zk_h, a)
+    g = gam[i] + gam[k]
+    znew = _merged_position(z[i], gam[i], z[k], gam[k])
+    zn_h = (znew - zc) * conj_rot
+    zn_c = to_circle(zn_h, a)
+    after = g * pair_impulse(zn_c, a)
+    after_pi = g * pair_angular(zn_c, zn_h, a)
+    jump = -1j * rho * rot * (after - before)
+    st[S_ART_RE] += jump.real
+    st[S_ART_IM] += jump.imag
+    st[S_ART_PI] += rho * (after_pi - before_pi)
+    z[k] = znew
+    gam[k] = g
+    zeta_c[k] = zn_c
+    return _drop(z, gam, edge, n, i, st, zeta_c)
+
+
+@njit(cache=True, fastmath=False)
+def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax):
+    """Above the hard count: the vortex farthest from the kept region (``_merge_dist``) merges with the
+    nearest vortex beyond ``near`` that it may join: any of the opposite sign (at the |G|-weighted
+    point: circulation is conserved, the pair's impulse is not, which is why it is done farthest from
+    the plate, where a vortex's influence on it is least), one of the same sign only if the merged
+    strength stays within the cap ``gmax`` (m^2/s; at the circulation centroid). Up to 8 merges a
+    call. Returns the new count."""
+    near = prm[P_MERGE_NEAR]
+    rho = prm[P_RHO]
+    for _ in range(8):
+        if n <= hard:
+            break
+        protect = n - 4  # the newest vortices of each edge are never merged
+        i = -1
+        di = -1.0
+        for k in range(protect):
+            dk = _merge_dist(z[k], zc, c, prm)
+            if dk >= near and dk > di:
+                i = k
+                di = dk
+        if i < 0:
+            break
+        if gam[i] == 0.0:
+            n = _drop(z, gam, edge, n, i, st, zeta_c)  # carries no impulse
+            continue
+        best = -1
+        best_d = math.inf
+        for k in range(protect):
+            if k == i or _merge_dist(z[k], zc, c, prm) < near:
+                continue
+            if gam[k] * gam[i] > 0.0 and abs(gam[i] + gam[k]) > gmax:
+                continue  # a same-sign partner only while the merged vortex stays within the cap
+            sep = abs(z[i] - z[k])
+            if sep < best_d and _merge_dist(_merged_position(z[i], gam[i], z[k], gam[k]), zc, c, prm) >= near:
+                best_d = sep
+                best = k
+        if best < 0:
+            break
+        n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
     return n
 
 

@@ -465,14 +465,16 @@ def section_wake_management_45() -> CheckResult:
 
 #: hover wake management: Spalart merging beyond a chord from the stroke path (Amalgamation.sweep),
 #: merged vortices capped at 0.5 u_ref c (Amalgamation.gamma_max), about the strength of the strongest
-#: vortex the unmanaged wake holds (~0.4): with a cap of 1 u_ref c the merging lowered the ensemble
-#: mean lift by 2.4 % (see :mod:`.hover_wake_ensemble`)
-HOVER_WAKE_MERGE = dict(limit=300, hard=600, near=1.0, gamma_max=0.5)
+#: vortex the unmanaged wake holds (~0.4); above 1000 vortices the one farthest from the stroke merges
+#: with the nearest vortex it may join (hard_rule "farthest"). The earlier rule, the oldest vortex merging with
+#: a partner of either sign above 600, biased the symmetric timing's lift by +3.6 % (growing with the
+#: wake's age); see :mod:`.hover_wake_ensemble`
+HOVER_WAKE_MERGE = dict(limit=300, hard=1000, near=1.0, gamma_max=0.5, hard_rule="farthest")
 HOVER_WAKE_CYCLES = 20
 
 
 def _hover_wake_compute(timing: str, managed: bool, cycles: int = HOVER_WAKE_CYCLES, steps_per_cycle: int = 150,
-                        phase_offset: float = 0.0, merge_settings: tuple[tuple[str, float], ...] = ()):
+                        phase_offset: float = 0.0, merge_settings: tuple[tuple[str, float | str], ...] = ()):
     """(section, C_L, drag coefficient, vortex counts, wall time s) of the 2-D hover, on U_max; drag is the
     force opposing the stroke, -F_X sign(X_dot), at the mid-step times. ``merge_settings``: (name, value)
     pairs that replace those of HOVER_WAKE_MERGE in the managed run."""
@@ -496,12 +498,14 @@ _hover_wake_run = lru_cache(maxsize=None)(_hover_wake_compute)  # the checks' ru
 
 
 def section_hover_wake_management(timing: str) -> CheckResult:
-    """2-D hover (Wang, Birch & Dickinson 2004 kinematics, 150 steps per cycle), 20 cycles: merging
-    beyond a chord from the stroke path, merged vortices capped at 0.5 u_ref c, bounds the count (at most
-    1000; unmanaged > 6000), the mean lift and drag over cycles 2-20 stay within 3 % of the unmanaged
-    run's, and no |C_L| exceeds the unmanaged run's largest. The flow is chaotic: a 1e-9 rad change of
-    the rotation phase moves the unmanaged 20-cycle mean lift by several per cent, which bounds what
-    one pair of runs can show: the acceptance rests on the ensemble (:func:`section_hover_wake_ensemble`)."""
+    """2-D hover (Wang, Birch & Dickinson 2004 kinematics, 150 steps per cycle), one managed / unmanaged
+    pair over 20 cycles: merging beyond a chord from the stroke path, merged vortices capped at
+    0.5 u_ref c, the farthest vortex merging above 1000, bounds the count (at most 1000; unmanaged
+    > 6000) and runs through without spikes beyond twice the unmanaged run's largest |C_L| (what a
+    runaway merged vortex gives: uncapped merging diverges or spikes). The pair's mean lift and drag
+    changes are reported, not judged: the flow is chaotic (a 1e-9 rad change of the rotation phase
+    moves the unmanaged 20-cycle mean lift by several per cent; one pair's change scatters with an SD
+    of about 11 %), so the 3 % bar on the means is the ensemble's (:func:`section_hover_wake_ensemble`)."""
     from ..aero import vortex_kernels as vk
 
     sec_m, cl_m, cd_m, n_m, wall_m = _hover_wake_run(timing, True)
@@ -510,15 +514,17 @@ def section_hover_wake_management(timing: str) -> CheckResult:
     lift = cl_m[s].mean() / cl_f[s].mean() - 1.0
     drag = cd_m[s].mean() / cd_f[s].mean() - 1.0
     peak_m, peak_f = np.abs(cl_m[s]).max(), np.abs(cl_f[s]).max()
-    bounded = n_m.max() <= 1000 and n_f[-1] > 6000
-    ok = abs(lift) < 0.03 and abs(drag) < 0.03 and bounded and peak_m <= peak_f
-    return _result(f"section.hover_wake_management_{timing}", f"2-D hover, {timing} rotation, 20 cycles: "
-                   "|mean C_L managed / unmanaged - 1|", abs(lift), 0.0, 0.03, "-", ok, "issue 3 acceptance",
-                   "m < tol (lift and drag), count bounded, no new spikes",
-                   detail=f"mean C_L managed {cl_m[s].mean():.4f}, unmanaged {cl_f[s].mean():.4f}; drag change "
-                          f"{drag:+.4f}; max |C_L| managed {peak_m:.2f}, unmanaged {peak_f:.2f}; vortices managed max "
-                          f"{n_m.max()}, unmanaged {n_f[-1]}; vortices removed {sec_m.st[vk.S_MERGED]:.0f}; wall time "
-                          f"{wall_m:.1f} s managed, {wall_f:.1f} s unmanaged", cl=cl_m, cl_free=cl_f)
+    bound = HOVER_WAKE_MERGE["hard"]
+    ok = bool(n_m.max() <= bound and n_f[-1] > 6000 and peak_m <= 2.0 * peak_f)
+    return _result(f"section.hover_wake_management_{timing}", f"2-D hover, {timing} rotation, 20 cycles, one pair: "
+                   "most vortices in the managed run", float(n_m.max()), 0.0, float(bound), "vortices", ok,
+                   "issue 3 acceptance (count; the means: the ensemble check)",
+                   "m <= tol, unmanaged > 6000, max |C_L| <= 2x unmanaged",
+                   detail=f"mean C_L managed {cl_m[s].mean():.4f}, unmanaged {cl_f[s].mean():.4f} (change {lift:+.4f}, "
+                          f"drag {drag:+.4f}; one pair, judged by the ensemble); max |C_L| managed {peak_m:.2f}, "
+                          f"unmanaged {peak_f:.2f}; vortices managed max {n_m.max()}, unmanaged {n_f[-1]}; vortices "
+                          f"removed {sec_m.st[vk.S_MERGED]:.0f}; wall time {wall_m:.1f} s managed, {wall_f:.1f} s "
+                          "unmanaged", cl=cl_m, cl_free=cl_f)
 
 
 def section_hover_wake_ensemble(timing: str) -> CheckResult:

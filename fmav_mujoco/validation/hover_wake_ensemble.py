@@ -23,7 +23,7 @@ its managed ones.
 Members are written one JSON line each as they finish, so an interrupted run resumes where it
 stopped (the file name carries the timing, cycles and steps per cycle, and the merge settings where
 they differ from the check's). Every record carries the model's numerical fingerprint
-(:func:`model_fingerprint`) and all four merge settings it ran with (``settings``); stored records
+(:func:`model_fingerprint`) and all the merge settings it ran with (``settings``); stored records
 with another fingerprint (other model code, or another machine's floating point) are neither resumed
 nor re-used, and a managed run is resumed only under its own settings, so a change of the check's
 merge cannot relabel stored runs. Besides the out-dir, the members shipped
@@ -34,38 +34,48 @@ across sessions and machines of one kind instead of starting again; new members 
 member file's name with ``.png``. Lift coefficients are on U_max = pi f A0 and the chord (per unit
 span); means are over cycles 2 to ``cycles``.
 
-Measured (advanced rotation, 20 cycles, 150 steps per cycle, double precision; the shipped members,
-none diverged). The check's merge (limit 300, hard 600, near 1 chord, merged vortices capped at
-0.5 u_ref c), 69 pairs (k = 0-68) and 231 managed runs alone (k = 69-299): mean C_L managed 0.7652
-(SD 0.048), unmanaged 0.7670 (SD 0.059); lift change -0.24 % +- 0.98 % (1 SE), 95 % interval
--2.2 % .. +1.7 %; drag -0.93 % +- 0.36 % (-1.6 % .. -0.2 %): pass. Largest |C_L| 6.78 managed, 9.32
-unmanaged; a managed peak exceeds its pair's in 24 of 69. Against the 174 unmanaged runs of an earlier
-session (k = 0-173, mean 0.775, SD 0.067; not shipped) the lift change is -1.26 % +- 0.74 % (-2.7 % ..
-+0.2 %). The cap was chosen, among the variants below, on the managed runs k = 0-59 against that
-earlier unmanaged mean, and held out on k = 60-299 (-1.4 % +- 0.9 % from the selection members).
-Variants on the same unmanaged runs (lift change +- 1 SE): cap 1 u_ref c (the check's merge before):
--1.02 % +- 1.14 % over 69 pairs (-2.37 % +- 0.83 % over 174 in the earlier session; the stronger
-merged vortices lower the lift); cap 0.25: +2.19 % +- 1.30 %; cap 1 with near 0.5 / 1.5 chords:
--3.18 % +- 1.23 % / +4.25 % +- 1.43 % (the protected distance moves the lift the most); cap 0.5 with
-limit 600, hard 1200: +0.34 % +- 1.47 % (60 pairs each). One pair's change scatters with an SD of
-about 11 %, and a pair's managed and unmanaged means are hardly correlated (per-cycle means too,
-from the second cycle on: merging starts within the first), so pairing does not shrink the error.
-Per-cycle means (the managed runs k = 0-59 re-run for them, bit-identical): the lift change is
--1.6 % +- 1.7 % over cycles 2-10 and +1.6 % +- 2.1 % over 11-20 (:func:`age_trend`: growth +3.2 % +-
-2.8 %).
+The check's merge (``checks.HOVER_WAKE_MERGE``): Spalart merging above 300 vortices beyond a chord
+from the stroke path, merged vortices capped at 0.5 u_ref c, and above 1000 vortices the one farthest
+from the stroke merging with the nearest vortex it may join (``hard_rule="farthest"``, see
+:class:`~fmav_mujoco.aero.vortex2d.Amalgamation`). Measured (20 cycles, 150 steps per cycle, double
+precision; the shipped members, none diverged; changes +- 1 SE; "growth": the lift change over cycles
+11-20 less that over 2-10, :func:`age_trend`):
 
-Symmetric rotation, the check's merge (not tuned on it: the cap was fixed on the advanced timing
-first): 85 pairs (k = 0-84) and 215 managed runs alone; mean C_L managed 0.9132 (SD 0.022),
-unmanaged 0.8815 (SD 0.034); lift +3.60 % +- 0.45 % (95 % +2.7 .. +4.5 %), drag +3.97 % +- 0.47 %
-(+3.1 .. +4.9 %): fail. The change grows with the age of the wake: +1.4 % over cycles 2-10, +5.6 %
-over 11-20 (growth +4.2 % +- 0.9 %); the unmanaged lift falls from cycle to cycle as its wake builds
-up, the merged wake's does not. The runs were stopped by the clock, planned beforehand; the verdict
-turned from undecided to fail at about 83 pairs. With the cap at 1 u_ref c (60 managed runs, post
-hoc, on the same unmanaged runs): lift +1.14 % +- 0.58 %, drag +1.63 % +- 0.60 %, growth +2.3 % +-
-1.1 %; that cap is undecided on the advanced timing (above), so no cap tried passes both.
-Delayed rotation: 2 pairs and 98 managed runs alone; mean C_L about 0.3 with a spread of 18-25 %
-per run (drag 6 %), so even at no bias its 3 % lift bar needs about 2000 managed runs (4 s each) and
-150-300 unmanaged ones (3 min each); lift +9.7 % +- 14.3 %, drag -0.8 % +- 0.7 %: undecided.
+- symmetric: 85 pairs and 215 managed runs alone; mean C_L managed 0.8800, unmanaged 0.8815; lift
+  -0.16 % +- 0.46 %, drag +0.06 % +- 0.48 %: pass; growth -0.8 % +- 0.9 %.
+- advanced: 69 pairs and 231 managed runs alone; mean C_L managed 0.7644, unmanaged 0.7670; lift
+  -0.34 % +- 0.98 % (95 % -2.3 .. +1.6 %), drag -0.62 % +- 0.38 %: pass; growth +1.4 % +- 2.4 %.
+- delayed: 28 pairs and 272 managed runs alone; mean C_L managed 0.2646, unmanaged 0.2752; lift
+  -3.9 % +- 3.9 %, drag +0.0 % +- 0.9 %: undecided. A run's mean C_L (about 0.3) scatters by 18-25 %
+  (drag 6 %), so even at no bias the 3 % lift bar needs about 150-300 unmanaged runs (2.3 min of
+  one core each for this timing) and more managed ones. The unmanaged runs do not depend on the
+  merge: those of the earlier rule's two pairs are in this arm.
+
+How the rule came about. The earlier rule (``hard_rule="oldest"`` at a hard count of 600: above it
+the oldest vortex merged whatever the criterion, with a partner of either sign once no same-sign one
+was left under the cap) passed the advanced timing (69 pairs and 231 managed runs alone: lift -0.24
+% +- 0.98 %, drag -0.93 % +- 0.36 %) and failed the symmetric one (85 pairs and 215 managed: lift
++3.60 % +- 0.45 %, drag +3.97 % +- 0.47 %, growth +4.2 % +- 0.9 %: the unmanaged lift falls from
+cycle to cycle as its wake builds up, the merged wake's did not). Every one of its managed runs
+reached the hard count, where merges are forced on the oldest vortex wherever it is, near the stroke
+too; a merge of vortices of opposite sign takes out the impulse of a vortex pair of the wake, and
+the pairs carry the downwash (the likely cause; what is measured is below). Diagnostics on the
+symmetric timing against its 85 stored unmanaged runs (managed runs from k = 0, not shipped): no
+hard count at all, lift +0.0 % +- 0.7 % (34 runs), but a count that grows by about 40 vortices a
+cycle (2900 after 60 cycles: a capped wake's sum |G| grows by what every stroke sheds, so a strength
+cap alone cannot bound it); the cap lifted above the hard count, a runaway merged vortex in the 14th
+cycle; the farthest rule at a hard count of 600, +1.95 % +- 0.62 % with the change still growing
+(+3.6 % over cycles 11-20; at 600 vortices the wake is cut about 5 chords from the stroke), and at
+1000, +0.94 % +- 0.64 % (60 runs) without growth. The count of 1000 was chosen on these and tried on
+the advanced timing (managed runs k = 0-59: -0.99 % +- 1.33 %) before the ensembles above were run
+for every timing. The earlier rule's records stay in the member files (their settings name it; the
+check does not use them), as do its variants (lift change): cap 1 u_ref c, advanced -1.02 % +- 1.14
+% (69 pairs; -2.37 % +- 0.83 % over 174 unmanaged runs of an earlier session), symmetric +1.14 % +-
+0.58 % (60 managed runs); cap 0.25, advanced +2.19 % +- 1.30 %; cap 1 with near 0.5 / 1.5 chords,
+advanced -3.18 % +- 1.23 % / +4.25 % +- 1.43 %; cap 0.5 with limit 600, hard 1200, advanced +0.34 %
++- 1.47 % (60 pairs each). One pair's change scatters with an SD of about 11 %, and a pair's managed
+and unmanaged means hardly correlate (merging starts within the first cycle), so pairing does not
+shrink the error.
 """
 
 from __future__ import annotations
@@ -84,7 +94,7 @@ import numpy as np
 #: the acceptance bar of issue 3 on the change of the mean lift (and drag)
 BAR = 0.03
 #: the merge settings a variant may change (the swept segment and the rest stay the check's)
-MERGE_KEYS = ("limit", "hard", "near", "gamma_max")
+MERGE_KEYS = ("limit", "hard", "near", "gamma_max", "hard_rule")
 #: rotation-phase step between members (rad)
 PHASE_STEP = 1e-9
 Z95 = 1.959963984540054
@@ -134,6 +144,7 @@ def merge_variant(merge: dict | None) -> tuple[tuple[str, float], ...]:
         ValueError: for an unknown name, limit or hard not a positive integer, hard below limit,
             near < 0 or gamma_max <= 0.
     """
+    from ..aero.vortex2d import HARD_RULES
     from .checks import HOVER_WAKE_MERGE
 
     merge = dict(merge or {})
@@ -150,21 +161,24 @@ def merge_variant(merge: dict | None) -> tuple[tuple[str, float], ...]:
         raise ValueError(f"merge hard = {full['hard']} must be >= limit = {full['limit']}")
     if not (math.isfinite(full["near"]) and full["near"] >= 0.0):
         raise ValueError(f"merge near = {full['near']!r} must be >= 0 (chords)")
-    if not (full["gamma_max"] > 0.0):
+    if not (isinstance(full["gamma_max"], (int, float)) and full["gamma_max"] > 0.0):
         raise ValueError(f"merge gamma_max = {full['gamma_max']!r} must be > 0 (u_ref c; inf: no cap)")
+    if full["hard_rule"] not in HARD_RULES:
+        raise ValueError(f"merge hard_rule = {full['hard_rule']!r}; allowed: {sorted(HARD_RULES)}")
     return tuple(sorted((n, full[n]) for n in MERGE_KEYS if full[n] != HOVER_WAKE_MERGE[n]))
 
 
-def merge_settings(variant: tuple[tuple[str, float], ...] = ()) -> dict:
-    """All four merge settings of a variant (the check's merge with the variant's changes): stored in
+def merge_settings(variant: tuple[tuple[str, float | str], ...] = ()) -> dict:
+    """All the merge settings (MERGE_KEYS) of a variant (the check's merge with the variant's changes): stored in
     every record, so that a record stays tied to the merge it ran with if the check's merge changes."""
     from .checks import HOVER_WAKE_MERGE
 
     return {n: v for n, v in sorted({**HOVER_WAKE_MERGE, **dict(variant)}.items())}
 
 
-def _value_text(v: float) -> str:
-    return str(v) if isinstance(v, int) else repr(float(v))  # exact, so distinct variants never share a file
+def _value_text(v: float | str) -> str:
+    # exact, so distinct variants never share a file
+    return v if isinstance(v, str) else str(v) if isinstance(v, int) else repr(float(v))
 
 
 def member_path(out_dir: str | Path, timing: str, cycles: int, steps_per_cycle: int,
@@ -175,8 +189,9 @@ def member_path(out_dir: str | Path, timing: str, cycles: int, steps_per_cycle: 
     return Path(out_dir) / f"hover_wake_ensemble_{timing}_{cycles}cycles_{steps_per_cycle}steps{suffix}.jsonl"
 
 
-#: the probe's merge, all four settings given, so that the fingerprint does not move with the check's merge
-_PROBE_MERGE = (("gamma_max", 1.0), ("hard", 100), ("limit", 50), ("near", 1.0))
+#: the probe's merge, every setting given, so that the fingerprint does not move with the check's merge
+#: (the hard rule "oldest", the check's before its "farthest": the fingerprints of the stored runs hold)
+_PROBE_MERGE = (("gamma_max", 1.0), ("hard", 100), ("hard_rule", "oldest"), ("limit", 50), ("near", 1.0))
 
 
 @lru_cache(maxsize=None)
