@@ -32,6 +32,27 @@ def test_verdict_compares_the_95_percent_interval_with_the_bar(change, se, expec
     assert hwe.verdict(change, se) == expected
 
 
+def test_verdict_with_few_degrees_of_freedom_uses_students_t():
+    """0 +- 1.4 % passes on a normal quantile (+-2.74 %) but not at 4 degrees of freedom (t = 2.776:
+    +-3.89 %); at 1000 the t quantile is the normal one to 0.2 %."""
+    assert hwe.verdict(0.0, 0.014) == "pass" and hwe.verdict(0.0, 0.014, dof=4) == "undecided"
+    assert hwe.quantile95(4) == pytest.approx(2.7764451, rel=1e-6)
+    assert hwe.quantile95(1000) == pytest.approx(hwe.Z95, rel=2e-3) and hwe.quantile95(math.inf) == hwe.Z95
+    assert math.isnan(hwe.quantile95(0.5)) and hwe.verdict(0.0, 0.001, dof=math.nan) == "undecided"
+
+
+def test_welch_degrees_of_freedom():
+    """Equal arms of equal spread, unpaired: 2 (n - 1); one arm's term dominant: that arm's n - 1;
+    shared members cap it at their number less one."""
+    rng = np.random.default_rng(2)
+    x, y = _sample(rng, 10, 1.0, 0.1), _sample(rng, 10, 1.0, 0.1)
+    assert hwe._welch_dof(dict(enumerate(x)), {100 + k: v for k, v in enumerate(y)}) == pytest.approx(18.0)
+    big, small = _sample(rng, 400, 1.0, 0.01), _sample(rng, 12, 1.0, 0.3)
+    assert hwe._welch_dof(dict(enumerate(big)), {1000 + k: v for k, v in enumerate(small)}) == \
+        pytest.approx(11.0, rel=1e-3)
+    assert hwe._welch_dof(dict(enumerate(x)), dict(enumerate(y))) == 9.0
+
+
 def test_summary_statistics_follow_from_the_members():
     rng = np.random.default_rng(7)
     m = 0.73 + 0.04 * rng.standard_normal(30)
@@ -49,7 +70,7 @@ def test_summary_statistics_follow_from_the_members():
     assert s.standard_error == pytest.approx(se, rel=1e-12)
     assert s.peak_managed_above == 10
     assert s.drag_change == pytest.approx(0.0, abs=1e-15) and s.drag_standard_error == 0.0
-    assert s.verdict == hwe.verdict(s.change, s.standard_error)
+    assert s.dof == 29 and s.verdict == hwe.verdict(s.change, s.standard_error, dof=29)
 
 
 def test_managed_runs_alone_join_the_managed_arm():
@@ -71,14 +92,16 @@ def test_managed_runs_alone_join_the_managed_arm():
     assert s.managed.size == s.unmanaged.size == 20
 
 
-@pytest.mark.parametrize("n_m, n_u, rho", [(40, 40, 0.0), (40, 40, 0.6), (160, 40, 0.6), (120, 30, -0.4)])
+@pytest.mark.parametrize("n_m, n_u, rho", [(40, 40, 0.0), (40, 40, 0.6), (160, 40, 0.6), (120, 30, -0.4),
+                                           (5, 5, 0.0), (6, 6, 0.6), (200, 6, 0.0)])
 def test_the_95_percent_interval_covers_the_true_change(n_m, n_u, rho):
     """Monte Carlo: ensembles drawn with a known change (-2 %), pair correlation rho and arms of
-    unequal size; the interval change +- 1.96 SE must hold the truth in 95 % of them (binomial 3 SD
-    over 1500 draws: +-1.7 %)."""
+    unequal size, a few runs too; the interval change +- q SE (q: the t quantile of the summary's
+    degrees of freedom) must hold the truth in 95 % of them (binomial 3 SD over 1500 draws: +-1.7 %).
+    With 5-6 runs in an arm the normal quantile's interval holds it in under 92 %."""
     rng = np.random.default_rng(3)
     true_m, true_u, sd = 0.735, 0.75, 0.065
-    hits = 0
+    hits = z_hits = 0
     draws = 1500
     for _ in range(draws):
         z1, z2 = rng.standard_normal((2, n_m))
@@ -87,8 +110,12 @@ def test_the_95_percent_interval_covers_the_true_change(n_m, n_u, rho):
         members = [_member(k, m[k], u[k]) for k in range(n_u)] + [{"k": k, "managed": [m[k], 1.0, 1.0, 1]}
                                                                  for k in range(n_u, n_m)]
         s = hwe.summarise(members)
-        hits += abs(s.change - (true_m / true_u - 1.0)) < hwe.Z95 * s.standard_error
+        err = abs(s.change - (true_m / true_u - 1.0))
+        hits += err < hwe.quantile95(s.dof) * s.standard_error
+        z_hits += err < hwe.Z95 * s.standard_error
     assert abs(hits / draws - 0.95) < 0.017, hits / draws
+    if n_u <= 6:
+        assert z_hits / draws < 0.92, z_hits / draws
 
 
 def _sample(rng, n, mean, sd):
@@ -112,10 +139,13 @@ def test_the_runs_to_decide_are_the_arm_size_at_which_the_verdict_flips(change, 
     s = hwe.summarise(with_unmanaged(10))
     assert s.verdict == "undecided" and s.change == pytest.approx(change, rel=1e-9)
     n = s.unmanaged_to_decide
-    # var(ln R) = cv_m^2 / n_m + cv_u^2 / n_u at the bar's margin, solved by hand
-    margin = abs(0.03 - abs(change)) / (hwe.Z95 * (1 + change))
+    # var(ln R) = cv_m^2 / n_m + cv_u^2 / n_u at the bar's margin, with the t quantile at the Welch
+    # degrees of freedom of arms of 200 and n runs
     cv_m, cv_u = 0.02 / (0.9 * (1 + change)), 0.045 / 0.9
-    assert n == pytest.approx(cv_u**2 / (margin**2 - cv_m**2 / 200), rel=1e-9)
+    a, b = cv_m**2 / 200, cv_u**2 / n
+    q = hwe.quantile95((a + b) ** 2 / (a**2 / 199 + b**2 / (n - 1)))
+    margin = abs(0.03 - abs(change)) / (q * (1 + change))
+    assert n == pytest.approx(cv_u**2 / (margin**2 - cv_m**2 / 200), rel=1e-6)
     assert hwe.summarise(with_unmanaged(math.ceil(n))).verdict == expected
     assert hwe.summarise(with_unmanaged(math.floor(n) - 3)).verdict == "undecided"
     assert "more" in hwe.to_decide_text(s) and f"{math.ceil(n)} unmanaged" in hwe.to_decide_text(s)
@@ -173,16 +203,27 @@ def test_a_drag_change_fails_the_verdict_even_if_lift_passes():
     members = [_member(k, 0.73 + 0.001 * (k % 3), 0.73 + 0.001 * (k % 2), cd_m=1.2 + 0.001 * k, cd_u=1.0 + 0.001 * k)
                for k in range(20)]
     s = hwe.summarise(members)
-    assert hwe.verdict(s.change, s.standard_error) == "pass"
+    assert hwe.verdict(s.change, s.standard_error, dof=s.dof) == "pass"
     assert s.drag_change == pytest.approx(0.2, rel=0.02) and s.verdict == "fail"
+
+
+def test_the_eta_prices_each_job_by_its_kind():
+    """Two unmanaged jobs (~180 s) and ten managed ones (~9 s) left on two workers: (2 x 180 + 10 x 9) / 2;
+    before any managed job finished, they are priced at the mean of all finished jobs."""
+    walls = {True: [170.0, 190.0], False: [8.0, 10.0]}
+    assert hwe._eta([True] * 2 + [False] * 10, walls, 2) == pytest.approx((360 + 90) / 2)
+    assert hwe._eta([False] * 4, {True: [100.0], False: []}, 1) == pytest.approx(400.0)
+    assert hwe._eta([], walls, 2) == 0.0 and math.isnan(hwe._eta([True], {True: [], False: []}, 2))
+    assert hwe._eta([True], walls, 4) == pytest.approx(180.0)  # one job left uses one worker
 
 
 def test_running_change_ends_at_the_summary():
     members = [_member(k, 0.7 + 0.01 * k, 0.72) for k in range(6)]
-    n, ch, se = hwe.running_change(members)
+    n, ch, se, half = hwe.running_change(members)
     s = hwe.summarise(members)
     assert n.tolist() == [2, 3, 4, 5, 6]
     assert ch[-1] == pytest.approx(s.change) and se[-1] == pytest.approx(s.standard_error)
+    assert half[-1] == pytest.approx(hwe.quantile95(s.dof) * s.standard_error)
     assert ch[0] == pytest.approx(0.705 / 0.72 - 1.0)
 
 

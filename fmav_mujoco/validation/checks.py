@@ -540,8 +540,7 @@ def section_hover_wake_ensemble(timing: str) -> CheckResult:
     model = hwe.model_fingerprint(timing)
     members, other = hwe.stored_members(hwe.DATA_DIR, timing, HOVER_WAKE_CYCLES, 150, model=model, data_dirs=())
     s = hwe.summarise(list(members.values()))
-    reach = max(abs(s.change) + hwe.Z95 * s.standard_error, abs(s.drag_change) + hwe.Z95 * s.drag_standard_error)
-    reach = reach if math.isfinite(reach) else math.inf
+    reach = s.reach()
     unused = f"{other} members of another fingerprint or merge setting not used"
     if s.n_managed == 0 or s.n_unmanaged == 0:
         detail = (f"nothing to judge: {s.n_managed} managed and {s.n_unmanaged} unmanaged runs shipped under "

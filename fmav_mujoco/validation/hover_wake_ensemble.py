@@ -11,8 +11,10 @@ question is decided by the change of the ensemble mean,
 
 and its standard error (delta method, :func:`_ratio_and_error`: the two arms' variances, less their
 covariance over the members that hold both runs; the runs of a pair decorrelate within a few cycles,
-r = 0.02 measured). The verdict compares the 95 % interval change +- 1.96 SE with the bar: "pass" if
-it lies inside (-bar, bar), "fail" if it lies wholly outside, else "undecided".
+r = 0.02 measured). The verdict compares the 95 % interval change +- q SE with the bar: "pass" if
+it lies inside (-bar, bar), "fail" if it lies wholly outside, else "undecided". q is Student's t
+quantile (0.975) at the Welch-Satterthwaite degrees of freedom of the two arms (:func:`_welch_dof`),
+1.96 for large arms; with a few runs a normal quantile would pass intervals that are too narrow.
 
 The arms need not be the same size. An unmanaged run costs 2.5-3.5 min of one core here, a managed
 one 4-30 s, so members beyond the pairs may carry a managed run alone (``n_managed``, ``--managed``):
@@ -108,6 +110,7 @@ class EnsembleSummary:
     cheap arm, see :func:`summarise`); diverged: the k whose managed or unmanaged run diverged (left
     out of both arms); managed, unmanaged: each complete pair's mean C_L (aligned, in order of k);
     n_managed, n_unmanaged: the runs in each arm; mean_managed, mean_unmanaged: each arm's mean C_L;
+    dof, drag_dof: the degrees of freedom of the lift and drag intervals (:func:`_welch_dof`);
     unmanaged_to_decide: the unmanaged arm's size at which what is still undecided would be decided if
     the present estimates held (:func:`unmanaged_runs_to_decide`; 0 when decided, inf if no size would do);
     age: the lift change over the earlier and the later half of the cycles (:func:`age_trend`);
@@ -134,6 +137,14 @@ class EnsembleSummary:
     mean_unmanaged: float = math.nan
     unmanaged_to_decide: float = math.nan
     age: AgeTrend | None = None
+    dof: float = math.inf
+    drag_dof: float = math.inf
+
+    def reach(self) -> float:
+        """The far end of the wider of the lift and drag 95 % intervals, |change| + q SE (inf if unknown)."""
+        r = max(abs(self.change) + quantile95(self.dof) * self.standard_error,
+                abs(self.drag_change) + quantile95(self.drag_dof) * self.drag_standard_error)
+        return r if math.isfinite(r) else math.inf
 
 
 def merge_variant(merge: dict | None) -> tuple[tuple[str, float], ...]:
@@ -339,14 +350,44 @@ def _ratio_and_error(m: dict[int, float], u: dict[int, float]) -> tuple[float, f
     return change, float(abs(1.0 + change) * math.sqrt(max(var, 0.0))), mean_m, mean_u
 
 
+def _welch_dof(m: dict[int, float], u: dict[int, float]) -> float:
+    """Degrees of freedom of the change's standard error (:func:`_ratio_and_error`): Welch-Satterthwaite
+    on the two arms' relative variance terms a = s_m^2 / (n_m M^2), b = s_u^2 / (n_u U^2),
+    (a + b)^2 / (a^2 / (n_m - 1) + b^2 / (n_u - 1)), and at most n_o - 1 where the covariance of n_o
+    shared members enters (a paired difference has n_o - 1). inf for no spread, nan below 2 runs an arm."""
+    n_m, n_u = len(m), len(u)
+    if n_m < 2 or n_u < 2:
+        return math.nan
+    mv, uv = np.fromiter(m.values(), float, n_m), np.fromiter(u.values(), float, n_u)
+    a = mv.var(ddof=1) / (n_m * mv.mean() ** 2)
+    b = uv.var(ddof=1) / (n_u * uv.mean() ** 2)
+    den = a * a / (n_m - 1) + b * b / (n_u - 1)
+    dof = (a + b) ** 2 / den if den > 0.0 else math.inf
+    n_o = len(set(m) & set(u))
+    return float(min(dof, n_o - 1)) if n_o >= 3 else float(dof)
+
+
+def quantile95(dof: float) -> float:
+    """The two-sided 95 % quantile of Student's t at ``dof`` degrees of freedom (1.96 at inf; nan
+    for nan or dof < 1, where no interval is given)."""
+    if math.isnan(dof) or dof < 1.0:
+        return math.nan
+    if math.isinf(dof):
+        return Z95
+    from scipy.stats import t
+
+    return float(t.ppf(0.975, dof))
+
+
 def unmanaged_runs_to_decide(m: dict[int, float], u: dict[int, float], bar: float = BAR) -> float:
     """A planning estimate: the size of the unmanaged arm at which the 95 % interval of the change
     would clear the bar (inside it for a pass, wholly outside for a fail), if the change and both
     arms' relative spreads stayed what the samples ``m``, ``u`` (keyed by member k) show now and the
     managed arm kept its size; the covariance term is left out (the runs of a pair hardly
     correlate). inf where no unmanaged arm would do (the managed arm's own error, or a change on
-    the bar, is too large), nan with fewer than 2 runs in an arm. Not a promise: the estimates move
-    as members arrive."""
+    the bar, is too large), nan with fewer than 2 runs in an arm. The interval's t quantile is taken
+    at the degrees of freedom of the arms at the estimated size (a fixed point, :func:`_welch_dof`).
+    Not a promise: the estimates move as members arrive."""
     n_m, n_u = len(m), len(u)
     if n_m < 2 or n_u < 2:
         return math.nan
@@ -354,17 +395,31 @@ def unmanaged_runs_to_decide(m: dict[int, float], u: dict[int, float], bar: floa
     ratio = mv.mean() / uv.mean()
     cv_m2, cv_u2 = mv.var(ddof=1) / mv.mean() ** 2, uv.var(ddof=1) / uv.mean() ** 2
     margin = abs(bar - abs(ratio - 1.0))
-    room = (margin / (Z95 * abs(ratio))) ** 2 - cv_m2 / n_m  # what the unmanaged term may use of var(ln R)
-    if room <= 0.0:
-        return math.inf
-    return float(cv_u2 / room)
+    a = cv_m2 / n_m
+    q, n = Z95, math.inf
+    for _ in range(50):  # n grows with q and q falls with n: a monotone iteration from the normal quantile
+        room = (margin / (q * abs(ratio))) ** 2 - a  # what the unmanaged term may use of var(ln R)
+        if room <= 0.0:
+            return math.inf
+        n_new = cv_u2 / room
+        if n_new == 0.0 or abs(n_new - n) < 1e-9 * n_new:  # 0: an unmanaged arm without spread
+            break
+        n = n_new
+        b = cv_u2 / n
+        den = a * a / (n_m - 1) + (b * b / (n - 1) if n > 1.0 else math.inf)
+        q = quantile95((a + b) ** 2 / den if den > 0.0 else math.inf)
+        if math.isnan(q):
+            q = quantile95(1.0)
+    return float(n_new)
 
 
-def verdict(change: float, standard_error: float, bar: float = BAR) -> str:
-    """"pass" if change +- 1.96 SE lies inside (-bar, bar), "fail" if wholly outside, else "undecided"."""
-    if not (math.isfinite(change) and math.isfinite(standard_error)):
+def verdict(change: float, standard_error: float, bar: float = BAR, dof: float = math.inf) -> str:
+    """"pass" if change +- q SE lies inside (-bar, bar), "fail" if wholly outside, else "undecided";
+    q the 95 % t quantile at ``dof`` degrees of freedom (:func:`quantile95`; 1.96 at inf)."""
+    q = quantile95(dof)
+    if not (math.isfinite(change) and math.isfinite(standard_error) and math.isfinite(q)):
         return "undecided"
-    lo, hi = change - Z95 * standard_error, change + Z95 * standard_error
+    lo, hi = change - q * standard_error, change + q * standard_error
     if -bar < lo and hi < bar:
         return "pass"
     if lo >= bar or hi <= -bar:
@@ -399,7 +454,8 @@ def summarise(members: list[dict], bar: float = BAR) -> EnsembleSummary:
     change, se, mean_m, mean_u = _ratio_and_error(lift_m, lift_u)
     drag_m, drag_u = arm("managed", 2), arm("unmanaged", 2)
     d_change, d_se, _, _ = _ratio_and_error(drag_m, drag_u)
-    lift_v, drag_v = verdict(change, se, bar), verdict(d_change, d_se, bar)
+    dof, d_dof = _welch_dof(lift_m, lift_u), _welch_dof(drag_m, drag_u)
+    lift_v, drag_v = verdict(change, se, bar, dof), verdict(d_change, d_se, bar, d_dof)
     overall = "fail" if "fail" in (lift_v, drag_v) else "pass" if lift_v == drag_v == "pass" else "undecided"
     # while undecided, the larger need of lift and drag, each as far as it is undecided itself
     need = [unmanaged_runs_to_decide(m_, u_, bar) for v_, m_, u_ in ((lift_v, lift_m, lift_u), (drag_v, drag_m, drag_u))
@@ -410,7 +466,7 @@ def summarise(members: list[dict], bar: float = BAR) -> EnsembleSummary:
         len(done), diverged, np.array([r["managed"][0] for r in done]), np.array([r["unmanaged"][0] for r in done]),
         change, se, d_change, d_se, above, overall, managed_only=len(lift_m) - len(done), n_managed=len(lift_m),
         n_unmanaged=len(lift_u), mean_managed=mean_m, mean_unmanaged=mean_u, unmanaged_to_decide=to_decide,
-        age=age_trend(kept))
+        age=age_trend(kept), dof=dof, drag_dof=d_dof)
 
 
 def to_decide_text(s: EnsembleSummary) -> str:
@@ -466,6 +522,17 @@ class _MemberJob(NamedTuple):
 
 def _member_job(job: _MemberJob) -> dict:
     return run_member(*job)
+
+
+def _eta(left: list[bool], walls: dict[bool, list[float]], workers: int) -> float:
+    """Seconds until the jobs ``left`` (True: with an unmanaged run) are done on ``workers`` processes,
+    each priced at the mean wall time of the finished jobs of its kind in ``walls`` (the two kinds are
+    ~40x apart), a kind not yet seen at the mean of all. Runs under way count whole."""
+    seen = walls[True] + walls[False]
+    if not left or not seen:
+        return 0.0 if not left else math.nan
+    cost = {kind: float(np.mean(w)) if w else float(np.mean(seen)) for kind, w in walls.items()}
+    return sum(cost[kind] for kind in left) / max(1, min(workers, len(left)))
 
 
 def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 70, cycles: int = 20,
@@ -536,6 +603,9 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
 
     t0 = time.perf_counter()
     done = 0
+    heavy = {job.k: job.with_unmanaged and job.unmanaged is None for job in jobs}
+    walls: dict[bool, list[float]] = {True: [], False: []}
+    pending = set(heavy)
 
     def finished(rec: dict) -> None:
         nonlocal done
@@ -546,7 +616,9 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
         done += 1
         s = summarise(wanted(), bar)
         elapsed = time.perf_counter() - t0
-        eta = elapsed / done * (len(jobs) - done)
+        walls[heavy[rec["k"]]].append(float(rec["wall_s"]))
+        pending.discard(rec["k"])
+        eta = _eta([heavy[k] for k in pending], walls, workers)
         say(f"  {done}/{len(jobs)} k={rec['k']} ({rec['wall_s']:.0f} s): {s.pairs} complete pairs and "
             f"{s.managed_only} managed runs alone, change {100 * s.change:+.2f} % +- {100 * s.standard_error:.2f} % "
             f"(1 SE), {s.verdict}; elapsed {elapsed:.0f} s, ETA {eta:.0f} s")
@@ -617,23 +689,25 @@ def age_trend(members: list[dict]) -> AgeTrend:
     return AgeTrend(early, late, float(c_e), float(c_l), float(c_l - c_e), math.sqrt(max(var, 0.0)), len(m), len(u))
 
 
-def running_change(members: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(members, change, standard error) of the ensemble after each member in order of k, from the
-    second complete pair on."""
+def running_change(members: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(members, change, standard error, half-width of the 95 % interval) of the ensemble's lift after
+    each member in order of k, from the second complete pair on (half-width nan where the interval has
+    under one degree of freedom)."""
     ordered = sorted(members, key=lambda r: r["k"])
-    n, ch, se = [], [], []
+    n, ch, se, half = [], [], [], []
     for i in range(1, len(ordered) + 1):
         s = summarise(ordered[:i])
         if s.pairs >= 2:
             n.append(i)
             ch.append(s.change)
             se.append(s.standard_error)
-    return np.array(n), np.array(ch), np.array(se)
+            half.append(quantile95(s.dof) * s.standard_error)
+    return np.array(n), np.array(ch), np.array(se), np.array(half)
 
 
 def plot_ensemble(summary: EnsembleSummary, members: list[dict], png_path: Path, timing: str, bar: float = BAR,
                   variant: str = "") -> Path:
-    """PNG at ``png_path``: the members' paired lift changes, the ensemble change +- 1.96 SE as
+    """PNG at ``png_path``: the members' paired lift changes, the ensemble change's 95 % interval as
     members accrue, and each arm's ensemble mean lift per cycle (the runs with per-cycle means);
     ``variant`` (e.g. "merge limit 600, hard 1200") goes into the title."""
     import matplotlib
@@ -653,15 +727,17 @@ def plot_ensemble(summary: EnsembleSummary, members: list[dict], png_path: Path,
     ax0.set_title(f"{summary.pairs} complete pairs, {summary.managed_only} managed runs alone "
                   f"({len(summary.diverged)} with a diverged run)", fontsize=9)
     ax0.legend(fontsize=8)
-    n, ch, se = running_change(members)
+    n, ch, _, half = running_change(members)
     if n.size:
-        ax1.fill_between(n, 100 * (ch - Z95 * se), 100 * (ch + Z95 * se), color="C0", alpha=0.25, label="95 % interval")
+        ax1.fill_between(n, 100 * (ch - half), 100 * (ch + half), color="C0", alpha=0.25, label="95 % interval")
         ax1.plot(n, 100 * ch, "C0", label="change of the ensemble mean")
     for s in (-1, 1):
         ax1.axhline(100 * s * bar, color="k", ls="--", lw=0.8, label="bar" if s > 0 else None)
     ax1.set_xlabel("members, in order of k")
     ax1.set_ylabel("mean C_L change (%)")
-    reach = float(np.max(np.abs(ch) + Z95 * se)) if n.size else 0.0
+    ends = (np.abs(ch) + half)[min(4, max(n.size - 1, 0)):]  # the first few t intervals would set the scale
+    ends = ends[np.isfinite(ends)]
+    reach = float(ends.max()) if ends.size else 0.0
     lim = 100 * max(4 * bar, 1.1 * reach) if math.isfinite(reach) else 400 * bar
     ax1.set_ylim(-lim, lim)
     ax1.set_title(f"verdict: {summary.verdict}")
@@ -671,7 +747,8 @@ def plot_ensemble(summary: EnsembleSummary, members: list[dict], png_path: Path,
         if len(a) >= 2:
             mean, se_c = a.mean(axis=0), a.std(axis=0, ddof=1) / math.sqrt(len(a))
             cyc = np.arange(1, a.shape[1] + 1)
-            ax2.fill_between(cyc, mean - Z95 * se_c, mean + Z95 * se_c, color=f"C{i}", alpha=0.2)
+            q = quantile95(len(a) - 1)
+            ax2.fill_between(cyc, mean - q * se_c, mean + q * se_c, color=f"C{i}", alpha=0.2)
             ax2.plot(cyc, mean, f"C{i}o-", ms=3, label=f"{arm} ({len(a)} runs)")
     ax2.set_xlabel("cycle")
     ax2.set_ylabel("ensemble mean C_L of the cycle (95 % band)")
