@@ -163,21 +163,20 @@ def cmd_validate(args: argparse.Namespace) -> int:
                                 data_dirs=() if args.no_shipped_data else (DATA_DIR,))
         a = s.age
         _print(_table([("complete pairs", f"{s.pairs} (diverged: {s.diverged or 'none'})"),
-                       ("managed runs alone", str(s.managed_only)),
-                       ("mean C_L managed / unmanaged", f"{s.mean_managed:.4f} ({s.n_managed} runs) / "
-                        f"{s.mean_unmanaged:.4f} ({s.n_unmanaged} runs)" if s.pairs else "-"),
+                       ("managed runs alone (not in the change)", str(s.managed_only)),
+                       ("mean C_L managed / unmanaged (the pairs)",
+                        f"{s.mean_managed:.4f} / {s.mean_unmanaged:.4f}" if s.pairs else "-"),
                        ("lift change of the ensemble mean", f"{100 * s.change:+.2f} % +- {100 * s.standard_error:.2f} %"
-                        " (1 SE)"),
+                        f" (1 SE; by batch means over neighbouring k +- {100 * s.batch_standard_error:.2f} %)"),
                        ("drag change of the ensemble mean", f"{100 * s.drag_change:+.2f} % +- "
                         f"{100 * s.drag_standard_error:.2f} % (1 SE)"),
                        ("managed peak |C_L| above unmanaged", f"{s.peak_managed_above} of {s.pairs} pairs"),
                        ("verdict (95 % interval vs the 3 % bar)", s.verdict),
-                       ("runs to decide", to_decide_text(s)),
+                       ("pairs to decide", to_decide_text(s)),
                        (f"lift change, cycles {a.early[0]}-{a.early[1]} / {a.late[0]}-{a.late[1]}",
                         f"{100 * a.change_early:+.2f} % / {100 * a.change_late:+.2f} %, growth {100 * a.growth:+.2f} % "
-                        f"+- {100 * a.standard_error:.2f} % (1 SE; runs with per-cycle means: {a.n_managed} managed, "
-                        f"{a.n_unmanaged} unmanaged)" if math.isfinite(a.growth) else
-                        f"- (runs with per-cycle means: {a.n_managed} managed, {a.n_unmanaged} unmanaged)")]))
+                        f"+- {100 * a.standard_error:.2f} % (1 SE, over {a.n_managed} pairs with per-cycle means)"
+                        if math.isfinite(a.growth) else f"- ({a.n_managed} pairs with per-cycle means)")]))
         _print("wrote " + ", ".join(str(p) for p in paths))
         return 1 if (args.strict and s.verdict != "pass") else 0
     raise ValueError(f"unknown validation suite {args.suite!r}; available: all, section, beam, robofly, "
@@ -294,8 +293,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--pairs", type=int, default=70, help="hover-wake-ensemble: members with both runs (default 70, "
                    "~3 min of one core each)")
     v.add_argument("--managed", type=int, default=None, metavar="N", help="hover-wake-ensemble: members with a "
-                   "managed run (default --pairs); those beyond --pairs run it alone (4-30 s each), which shrinks "
-                   "the error at a fraction of a pair's cost")
+                   "managed run (default --pairs); those beyond --pairs run it alone (4-30 s each), for the managed "
+                   "arm's own statistics: they do not enter the change (only complete pairs do)")
     v.add_argument("--no-shipped-data", action="store_true", help="hover-wake-ensemble: ignore the members "
                    "shipped with the package (run or resume from --out-dir alone)")
     v.add_argument("--workers", type=int, default=1, help="hover-wake-ensemble: worker processes (default 1)")

@@ -73,32 +73,48 @@ def test_summary_statistics_follow_from_the_members():
     assert s.dof == 29 and s.verdict == hwe.verdict(s.change, s.standard_error, dof=29)
 
 
-def test_managed_runs_alone_join_the_managed_arm():
-    """Members beyond the pairs carry a managed run only: they enter the managed mean and shrink its
-    variance term, the unmanaged arm and the pair statistics stay those of the pairs."""
+def test_managed_runs_alone_stay_out_of_the_change():
+    """Members beyond the pairs carry a managed run only: they are counted, but the change, its error
+    and the arm means are those of the complete pairs."""
     rng = np.random.default_rng(11)
     m = 0.75 + 0.05 * rng.standard_normal(80)
     u = 0.77 + 0.06 * rng.standard_normal(20)
     members = [_member(k, m[k], u[k]) for k in range(20)]
     members += [{"k": k, "managed": [m[k], 5.0, 1.0, 400]} for k in range(20, 80)]
+    members += [{"k": k, "unmanaged": [0.5, 5.0, 1.0, 400]} for k in range(100, 105)]
     s = hwe.summarise(members)
-    assert (s.pairs, s.managed_only, s.n_managed, s.n_unmanaged) == (20, 60, 80, 20)
-    assert s.change == pytest.approx(m.mean() / u.mean() - 1.0, rel=1e-12)
-    assert s.mean_managed == pytest.approx(m.mean()) and s.mean_unmanaged == pytest.approx(u.mean())
-    cov = np.cov(m[:20], u[:20])[0, 1]
-    var = (m.var(ddof=1) / (80 * m.mean() ** 2) + u.var(ddof=1) / (20 * u.mean() ** 2)
-           - 2 * 20 * cov / (80 * 20 * m.mean() * u.mean()))
-    assert s.standard_error == pytest.approx(m.mean() / u.mean() * math.sqrt(var), rel=1e-12)
-    assert s.managed.size == s.unmanaged.size == 20
+    pairs_only = hwe.summarise(members[:20])
+    assert (s.pairs, s.managed_only, s.n_managed, s.n_unmanaged) == (20, 60, 80, 25)
+    assert s.change == pairs_only.change == pytest.approx(m[:20].mean() / u.mean() - 1.0, rel=1e-12)
+    assert s.standard_error == pairs_only.standard_error and s.dof == pairs_only.dof == 19
+    assert s.mean_managed == pytest.approx(m[:20].mean()) and s.mean_unmanaged == pytest.approx(u.mean())
+
+
+def test_a_ladder_of_members_with_a_trend_in_k_biases_unequal_arms_but_not_the_pairs():
+    """Why the managed runs alone stay out: members whose lift drifts with k (as neighbouring rotation
+    phases share long-lived wake features), managed runs for k < 300, unmanaged for k < 40, no true
+    change. Over all managed runs the change is about +5 % (the later members' higher lift), over the
+    pairs it is within its error of zero."""
+    rng = np.random.default_rng(23)
+    k = np.arange(300)
+    drift = 0.8 * (1.0 + 0.1 * k / 300)
+    m = drift + 0.04 * rng.standard_normal(300)
+    u = drift[:40] + 0.04 * rng.standard_normal(40)
+    members = [_member(j, m[j], u[j]) for j in range(40)] + [{"k": j, "managed": [m[j], 5.0, 1.0, 400]}
+                                                              for j in range(40, 300)]
+    s = hwe.summarise(members)
+    unequal = m.mean() / u.mean() - 1.0
+    assert unequal > 0.04
+    assert abs(s.change) < 3 * s.standard_error and s.change == pytest.approx(m[:40].mean() / u.mean() - 1.0)
 
 
 @pytest.mark.parametrize("n_m, n_u, rho", [(40, 40, 0.0), (40, 40, 0.6), (160, 40, 0.6), (120, 30, -0.4),
                                            (5, 5, 0.0), (6, 6, 0.6), (200, 6, 0.0)])
 def test_the_95_percent_interval_covers_the_true_change(n_m, n_u, rho):
-    """Monte Carlo: ensembles drawn with a known change (-2 %), pair correlation rho and arms of
-    unequal size, a few runs too; the interval change +- q SE (q: the t quantile of the summary's
-    degrees of freedom) must hold the truth in 95 % of them (binomial 3 SD over 1500 draws: +-1.7 %).
-    With 5-6 runs in an arm the normal quantile's interval holds it in under 92 %."""
+    """Monte Carlo: ensembles drawn with a known change (-2 %) and pair correlation rho, some with
+    managed runs alone beyond the n_u pairs, a few pairs too; the interval change +- q SE (q: the t
+    quantile of the summary's degrees of freedom) must hold the truth in 95 % of them (binomial 3 SD
+    over 1500 draws: +-1.7 %). With 5-6 pairs the normal quantile's interval holds it in under 92 %."""
     rng = np.random.default_rng(3)
     true_m, true_u, sd = 0.735, 0.75, 0.065
     hits = z_hits = 0
@@ -124,43 +140,43 @@ def _sample(rng, n, mean, sd):
     return mean + sd * (x - x.mean()) / x.std(ddof=1)
 
 
-@pytest.mark.parametrize("change, expected", [(0.015, "pass"), (0.05, "fail"), (-0.045, "fail")])
-def test_the_runs_to_decide_are_the_arm_size_at_which_the_verdict_flips(change, expected):
-    """The planning estimate: an unmanaged arm of the estimated size with the same mean and spread
-    decides the verdict (the way the change points), one a few runs smaller does not."""
+@pytest.mark.parametrize("change, expected, n0", [(0.015, "pass", 8), (0.05, "fail", 8), (-0.045, "fail", 8),
+                                                  (0.015, "pass", 3), (0.0, "pass", 2)])
+def test_the_pairs_to_decide_are_the_number_at_which_the_verdict_flips(change, expected, n0):
+    """The planning estimate: pairs of the estimated number with the same change and spread decide
+    the verdict (the way the change points), a few pairs fewer do not. Unmanaged runs all 0.9, so
+    the error is the managed spread's: (1 + change) sd_rel / sqrt(n), with sd_rel = 0.05 / M; the
+    estimate solves t(n - 1) (1 + change) sd_rel / sqrt(n) = |bar - |change|| (here by brentq)."""
+    from scipy.optimize import brentq
+    from scipy.stats import t
+
     rng = np.random.default_rng(3)
-    m_arm = _sample(rng, 200, 0.9 * (1 + change), 0.02)
-    members = [{"k": k, "managed": [v, 5.0, 1.0, 400]} for k, v in enumerate(m_arm)]
 
-    def with_unmanaged(n):
-        u_arm = _sample(rng, n, 0.9, 0.045)
-        return members + [{"k": 1000 + k, "unmanaged": [v, 6.0, 1.0, 6000]} for k, v in enumerate(u_arm)]
+    def pairs(n):
+        m_arm = _sample(rng, n, 0.9 * (1 + change), 0.05)
+        return [_member(k, v, 0.9) for k, v in enumerate(m_arm)]
 
-    s = hwe.summarise(with_unmanaged(10))
+    s = hwe.summarise(pairs(n0))
     assert s.verdict == "undecided" and s.change == pytest.approx(change, rel=1e-9)
-    n = s.unmanaged_to_decide
-    # var(ln R) = cv_m^2 / n_m + cv_u^2 / n_u at the bar's margin, with the t quantile at the Welch
-    # degrees of freedom of arms of 200 and n runs
-    cv_m, cv_u = 0.02 / (0.9 * (1 + change)), 0.045 / 0.9
-    a, b = cv_m**2 / 200, cv_u**2 / n
-    q = hwe.quantile95((a + b) ** 2 / (a**2 / 199 + b**2 / (n - 1)))
-    margin = abs(0.03 - abs(change)) / (q * (1 + change))
-    assert n == pytest.approx(cv_u**2 / (margin**2 - cv_m**2 / 200), rel=1e-6)
-    assert hwe.summarise(with_unmanaged(math.ceil(n))).verdict == expected
-    assert hwe.summarise(with_unmanaged(math.floor(n) - 3)).verdict == "undecided"
-    assert "more" in hwe.to_decide_text(s) and f"{math.ceil(n)} unmanaged" in hwe.to_decide_text(s)
+    n = s.pairs_to_decide
+    sd_rel = 0.05 / (0.9 * (1 + change))
+    margin = abs(0.03 - abs(change))
+    solved = brentq(lambda x: t.ppf(0.975, x - 1) * (1 + change) * sd_rel / math.sqrt(x) - margin, 2.0, 1e5)
+    assert n == pytest.approx(solved, rel=1e-6)
+    assert hwe.summarise(pairs(math.ceil(n))).verdict == expected
+    assert hwe.summarise(pairs(math.floor(n))).verdict == "undecided"
+    text = hwe.to_decide_text(s)
+    assert f"about {math.ceil(n)} complete pairs in all ({math.ceil(n) - n0} more)" in text
 
 
-def test_the_runs_to_decide_when_no_unmanaged_arm_would_do():
-    rng = np.random.default_rng(5)
-    noisy = [{"k": k, "managed": [v, 5.0, 1.0, 400]} for k, v in enumerate(_sample(rng, 4, 0.9, 0.2))]
-    u = [{"k": 100 + k, "unmanaged": [v, 6.0, 1.0, 6000]} for k, v in enumerate(_sample(rng, 10, 0.9, 0.04))]
-    s = hwe.summarise(noisy + u)
-    assert s.verdict == "undecided" and math.isinf(s.unmanaged_to_decide)
-    assert hwe.to_decide_text(s).startswith("no number")
-    assert math.isnan(hwe.summarise(noisy + u[:1]).unmanaged_to_decide)
+def test_the_pairs_to_decide_when_no_number_would_do():
+    on_bar = hwe.summarise([_member(k, v, 0.9) for k, v in enumerate(_sample(np.random.default_rng(5), 6,
+                                                                             0.9 * 1.03, 0.05))])
+    assert on_bar.verdict == "undecided" and math.isinf(on_bar.pairs_to_decide)
+    assert hwe.to_decide_text(on_bar).startswith("no number")
+    assert math.isnan(hwe.summarise([_member(0, 0.9, 0.9), {"k": 1, "managed": [0.9, 5.0, 1.0, 400]}]).pairs_to_decide)
     decided = hwe.summarise([_member(k, 0.9, 0.9 + 0.001 * (k % 3)) for k in range(30)])
-    assert decided.verdict == "pass" and decided.unmanaged_to_decide == 0.0
+    assert decided.verdict == "pass" and decided.pairs_to_decide == 0.0
 
 
 def _cycled(k, arm, lift_cycles):
@@ -175,10 +191,16 @@ def test_the_age_trend_recovers_a_bias_that_grows_with_the_wake():
     rng = np.random.default_rng(17)
     cyc = np.arange(1, 21)
     base = 0.9
-    m_runs = [base * (1 + 0.004 * (cyc - 6)) + 0.05 * rng.standard_normal(20) for _ in range(400)]
-    u_runs = [base + 0.05 * rng.standard_normal(20) for _ in range(400)]
-    members = [_cycled(k, "managed", v) for k, v in enumerate(m_runs)]
-    members += [_cycled(1000 + k, "unmanaged", v) for k, v in enumerate(u_runs)]
+    # a pair's two runs share a shift from the earlier to the later half (and each run an offset of
+    # its own): the four half-means correlate, and the growth's error needs their covariance
+    swing = np.where(cyc > 10, 1.0, -1.0)
+    shared = 0.03 * rng.standard_normal(400)
+    m_runs = [base * (1 + 0.004 * (cyc - 6)) + e * swing + 0.03 * rng.standard_normal() + 0.05 * rng.standard_normal(20)
+              for e in shared]
+    u_runs = [base + e * swing + 0.03 * rng.standard_normal() + 0.05 * rng.standard_normal(20) for e in shared]
+    members = [{**_cycled(k, "managed", a), **_cycled(k, "unmanaged", b)}
+               for k, (a, b) in enumerate(zip(m_runs, u_runs))]
+    members += [_cycled(1000 + k, "managed", v) for k, v in enumerate(m_runs[:50])]  # alone: not in the trend
     a = hwe.summarise(members).age
     assert (a.early, a.late, a.n_managed, a.n_unmanaged) == ((2, 10), (11, 20), 400, 400)
     assert a.growth == pytest.approx(0.004 * 9.5, abs=3 * a.standard_error)
@@ -190,8 +212,16 @@ def test_the_age_trend_recovers_a_bias_that_grows_with_the_wake():
         return mm[:, 10:].mean() / uu[:, 10:].mean() - mm[:, 1:10].mean() / uu[:, 1:10].mean()
 
     assert growth(np.arange(400), np.arange(400)) == pytest.approx(a.growth, rel=1e-12)
-    boot = [growth(rng.integers(0, 400, 400), rng.integers(0, 400, 400)) for _ in range(1000)]
+    boot = [growth(i, i) for i in (rng.integers(0, 400, 400) for _ in range(1000))]  # pairs resampled whole
     assert a.standard_error == pytest.approx(np.std(boot), rel=0.1)
+    # the same delta method with the arms taken as independent misses the pairs' covariance (the
+    # shared swing cancels in the growth but not in either arm's own variance)
+    x = np.column_stack([m[:, 1:10].mean(1), m[:, 10:].mean(1), u[:, 1:10].mean(1), u[:, 10:].mean(1)])
+    me, ml, ue, ul = x.mean(axis=0)
+    g = np.array([-1.0 / ue, 1.0 / ul, me / ue**2, -ml / ul**2])
+    cov = np.cov(x.T) / 400
+    cov[:2, 2:] = cov[2:, :2] = 0.0
+    assert math.sqrt(g @ cov @ g) > 1.3 * np.std(boot)
 
 
 def test_the_age_trend_needs_per_cycle_means_in_both_arms():
@@ -207,14 +237,37 @@ def test_a_drag_change_fails_the_verdict_even_if_lift_passes():
     assert s.drag_change == pytest.approx(0.2, rel=0.02) and s.verdict == "fail"
 
 
+@pytest.mark.parametrize("rho", [0.0, 0.6])
+def test_batch_means_see_correlated_neighbours(rho):
+    """Paired differences along k as an AR(1) sequence: independent (rho 0), the batch-means error
+    agrees with the pairs' SE; correlated (rho 0.6), it exceeds it by about sqrt((1 + rho) / (1 - rho))
+    = 2 (the long-run variance of AR(1)), which the pairs' SE does not see. 1000 pairs, blocks of 25."""
+    rng = np.random.default_rng(4)
+    n = 1000
+    e = np.empty(n)
+    e[0] = rng.standard_normal()
+    for i in range(1, n):
+        e[i] = rho * e[i - 1] + math.sqrt(1 - rho**2) * rng.standard_normal()
+    u = 0.8 + 0.03 * rng.standard_normal(n)
+    m = u * (1 + 0.05 * e)
+    mm, uu = dict(enumerate(m)), dict(enumerate(u))
+    _, se, _, _ = hwe._ratio_and_error(mm, uu)
+    ratio = hwe.batch_means_error(mm, uu, block=25) / se
+    expected = math.sqrt((1 + rho) / (1 - rho))
+    assert ratio == pytest.approx(expected, rel=0.3), ratio
+    assert math.isnan(hwe.batch_means_error(dict(list(mm.items())[:15]), uu, block=10))
+
+
 def test_the_eta_prices_each_job_by_its_kind():
     """Two unmanaged jobs (~180 s) and ten managed ones (~9 s) left on two workers: (2 x 180 + 10 x 9) / 2;
-    before any managed job finished, they are priced at the mean of all finished jobs."""
+    a kind not yet seen is priced from the other by the cost ratio; never sooner than the dearest job."""
     walls = {True: [170.0, 190.0], False: [8.0, 10.0]}
     assert hwe._eta([True] * 2 + [False] * 10, walls, 2) == pytest.approx((360 + 90) / 2)
-    assert hwe._eta([False] * 4, {True: [100.0], False: []}, 1) == pytest.approx(400.0)
+    assert hwe._eta([False] * 4, {True: [200.0], False: []}, 1) == pytest.approx(4 * 200.0 / hwe.UNMANAGED_COST_RATIO)
+    assert hwe._eta([True], {True: [], False: [5.0]}, 1) == pytest.approx(5.0 * hwe.UNMANAGED_COST_RATIO)
     assert hwe._eta([], walls, 2) == 0.0 and math.isnan(hwe._eta([True], {True: [], False: []}, 2))
     assert hwe._eta([True], walls, 4) == pytest.approx(180.0)  # one job left uses one worker
+    assert hwe._eta([True] + [False] * 4, walls, 4) == pytest.approx(180.0)  # the dearest job bounds it
 
 
 def test_running_change_ends_at_the_summary():
@@ -276,8 +329,8 @@ def test_cli_job_prints_the_verdict(tmp_path, capsys):
     members = hwe.load_members(hwe.member_path(tmp_path, "advanced", 2, 150))
     assert len(members) == 2
     expected = 0 if hwe.summarise(members).verdict == "pass" else 1
-    assert f"verdict (95 % interval vs the 3 % bar)  {hwe.summarise(members).verdict}" in out
-    assert re.search(r"managed runs alone +0\n", out)
+    assert re.search(r"verdict \(95 % interval vs the 3 % bar\) +" + hwe.summarise(members).verdict + "\n", out)
+    assert re.search(r"managed runs alone \(not in the change\) +0\n", out)
     assert cli.main(["validate", "hover-wake-ensemble", "--pairs", "2", "--cycles", "2", "--out-dir", str(tmp_path),
                      "--strict"]) == expected  # resumed: nothing to run
 

@@ -117,9 +117,10 @@ def test_wake_management_at_45_deg_over_100_chords():
     assert r.passed, r
 
 
-DELAYED_ENSEMBLE = ("undecided: 28 pairs and 272 managed runs alone (lift -3.9 % +- 3.9 %, drag +0.0 % +- 0.9 %, "
-                    "1 SE); a run's mean C_L (about 0.3) scatters by 18-25 %, so a 3 % bar needs 150-300 "
-                    "unmanaged runs")
+DELAYED_ENSEMBLE = ("undecided: 37 pairs, lift -2.7 % +- 5.2 %, drag +0.7 % +- 1.1 % (1 SE); a run's mean C_L "
+                    "(about 0.3) scatters by 20-25 %, so the 3 % bar needs several hundred pairs")
+ADVANCED_ENSEMBLE = ("undecided: 161 pairs, lift -1.36 % +- 0.87 % (95 % -3.09 .. +0.37 %), drag -0.29 % +- 0.35 %; "
+                     "about 178 pairs at the present estimates")
 
 
 @pytest.mark.parametrize("timing", ["advanced"])
@@ -137,20 +138,19 @@ def test_wake_management_over_20_hover_cycles(timing):
 
 
 @pytest.mark.parametrize("timing", [
-    "advanced",
+    pytest.param("advanced", marks=pytest.mark.xfail(strict=True, reason=ADVANCED_ENSEMBLE)),
     "symmetric",
     pytest.param("delayed", marks=pytest.mark.xfail(strict=True, reason=DELAYED_ENSEMBLE)),
 ])
 def test_wake_management_over_20_hover_cycles_by_the_shipped_ensemble(timing):
     """The 20-cycle hover bar over the ensemble of rotation phases shipped with the package, with the
-    check's merge (the farthest vortex merging above 1000): the 95 % interval of the change of the
-    ensemble mean lift and drag inside +-3 % (1 SE: advanced, 69 pairs and 231 managed runs alone,
-    lift -0.34 % +- 0.98 %, drag -0.62 % +- 0.38 %; symmetric, 85 pairs and 215 managed runs alone,
-    lift -0.16 % +- 0.46 %, drag +0.06 % +- 0.48 %). The members are this machine kind's (their
-    fingerprint); elsewhere there is nothing to judge. The xfail is strict: once the shipped members
-    decide the delayed timing, its test says so."""
+    check's merge (the farthest vortex merging above 1000): the 95 % interval (t, over the complete
+    pairs) of the change of the ensemble mean lift and drag inside +-3 % (symmetric, 85 pairs: lift
+    +0.49 % +- 0.57 %, drag +0.63 % +- 0.58 %, 1 SE). The members are this machine kind's (their
+    fingerprint); elsewhere there is nothing to judge. The xfails are strict: once the shipped members
+    decide the advanced or the delayed timing, its test says so."""
     r = checks.section_hover_wake_ensemble(timing)
-    if r.data["summary"].n_unmanaged == 0:
+    if r.data["summary"].pairs < 2:
         pytest.skip("no shipped ensemble member under this machine's model fingerprint: " + r.detail)
     assert r.passed, r
 

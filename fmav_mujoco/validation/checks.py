@@ -542,12 +542,15 @@ def section_hover_wake_ensemble(timing: str) -> CheckResult:
     s = hwe.summarise(list(members.values()))
     reach = s.reach()
     unused = f"{other} members of another fingerprint or merge setting not used"
-    if s.n_managed == 0 or s.n_unmanaged == 0:
-        detail = (f"nothing to judge: {s.n_managed} managed and {s.n_unmanaged} unmanaged runs shipped under "
+    if s.pairs < 2:
+        detail = (f"nothing to judge: {s.pairs} complete pairs ({s.n_managed} managed and {s.n_unmanaged} "
+                  f"unmanaged runs) shipped under "
                   f"fingerprint {model} ({unused}); run fmav validate hover-wake-ensemble --timing {timing}")
     else:
-        detail = (f"{s.pairs} complete pairs and {s.managed_only} managed runs alone under fingerprint {model} "
-                  f"({unused}); lift change {100 * s.change:+.2f} % +- {100 * s.standard_error:.2f} %, drag "
+        detail = (f"{s.pairs} complete pairs (and {s.managed_only} managed runs alone, not in the change) under "
+                  f"fingerprint {model} "
+                  f"({unused}); lift change {100 * s.change:+.2f} % +- {100 * s.standard_error:.2f} % (batch means "
+                  f"over {hwe.BATCH} neighbouring k: +- {100 * s.batch_standard_error:.2f} %), drag "
                   f"{100 * s.drag_change:+.2f} % +- {100 * s.drag_standard_error:.2f} % (1 SE); managed peak |C_L| "
                   f"above its pair's in {s.peak_managed_above} of {s.pairs}; verdict {s.verdict}"
                   + ("" if s.verdict != "undecided" else f"; to decide: {hwe.to_decide_text(s)}"))

@@ -5,22 +5,29 @@ Issue 3 asks that merging change the mean force of a 20-cycle run of the 2-D hov
 unmanaged wake. That flow is chaotic: moving the rotation phase by 1e-9 rad moves one run's 20-cycle
 mean lift by several per cent, so one managed / unmanaged pair cannot resolve a 3 % bar. Here each
 member k of the ensemble is one such pair with the rotation phase moved by k * 1e-9 rad; the
-question is decided by the change of the ensemble mean,
+question is decided by the change of the ensemble mean over the complete pairs,
 
     change = mean_k(C_L managed) / mean_k(C_L unmanaged) - 1,
 
-and its standard error (delta method, :func:`_ratio_and_error`: the two arms' variances, less their
-covariance over the members that hold both runs; the runs of a pair decorrelate within a few cycles,
-r = 0.02 measured). The verdict compares the 95 % interval change +- q SE with the bar: "pass" if
-it lies inside (-bar, bar), "fail" if it lies wholly outside, else "undecided". q is Student's t
-quantile (0.975) at the Welch-Satterthwaite degrees of freedom of the two arms (:func:`_welch_dof`),
-1.96 for large arms; with a few runs a normal quantile would pass intervals that are too narrow.
+and its standard error (delta method, :func:`_ratio_and_error`, with the covariance of a pair's two
+runs). The verdict compares the 95 % interval change +- q SE with the bar: "pass" if it lies inside
+(-bar, bar), "fail" if it lies wholly outside, else "undecided". q is Student's t quantile (0.975) at
+pairs - 1 degrees of freedom (:func:`_welch_dof`), 1.96 for many pairs; with a few pairs a normal
+quantile would pass intervals that are too narrow.
 
-The arms need not be the same size. An unmanaged run costs 2.5-3.5 min of one core here, a managed
-one 4-30 s, so members beyond the pairs may carry a managed run alone (``n_managed``, ``--managed``):
-they shrink the managed arm's share of the error for a few per cent of a pair's cost. A merge variant
-(``merge``) re-uses every unmanaged run stored for the same setup, under any variant, and runs only
-its managed ones.
+Only the complete pairs enter. The members are a ladder of rotation phases, not independent draws,
+and runs of neighbouring k share features of the wake that last for many cycles. Measured on the
+300 managed runs of each timing, those with k below the unmanaged arm's k differ from the rest by
+up to 8.6 SE in a cycle's mean lift (symmetric, cycle 3; cycles 6-20 together 3.1 SE); over 200
+delayed 3-cycle pairs, the second cycle's lift of blocks of 20 neighbouring members differs between
+blocks far beyond their scatter (one-way F(9, 190) = 6.1 in either arm). So an arm over other k
+than the other arm's compares other flows: the earlier design, which let managed runs beyond the
+pairs join the managed arm (they cost a managed run, 4-30 s, against 2.5-3.5 min for an unmanaged
+one), was biased by about 1 % and passed the advanced timing on it. Such runs may still be made
+(``n_managed``, ``--managed``, for the managed arm's own statistics) but stay out of the change.
+Independent members (phases drawn at random instead of a ladder) would let the arms differ in size
+again; the stored members are a ladder. A merge variant (``merge``) re-uses every unmanaged run
+stored for the same setup, under any variant, and runs only its managed ones.
 
 Members are written one JSON line each as they finish, so an interrupted run resumes where it
 stopped (the file name carries the timing, cycles and steps per cycle, and the merge settings where
@@ -40,25 +47,33 @@ The check's merge (``checks.HOVER_WAKE_MERGE``): Spalart merging above 300 vorti
 from the stroke path, merged vortices capped at 0.5 u_ref c, and above 1000 vortices the one farthest
 from the stroke merging with the nearest vortex it may join (``hard_rule="farthest"``, see
 :class:`~fmav_mujoco.aero.vortex2d.Amalgamation`). Measured (20 cycles, 150 steps per cycle, double
-precision; the shipped members, none diverged; changes +- 1 SE; "growth": the lift change over cycles
-11-20 less that over 2-10, :func:`age_trend`):
+precision; the shipped members, none diverged; over the complete pairs; changes +- 1 SE, "batch":
+the SE by batch means over 10 neighbouring k; "growth": the lift change over cycles 11-20 less that
+over 2-10, :func:`age_trend`):
 
-- symmetric: 85 pairs and 215 managed runs alone; mean C_L managed 0.8800, unmanaged 0.8815; lift
-  -0.16 % +- 0.46 %, drag +0.06 % +- 0.48 %: pass; growth -0.8 % +- 0.9 %.
-- advanced: 69 pairs and 231 managed runs alone; mean C_L managed 0.7644, unmanaged 0.7670; lift
-  -0.34 % +- 0.98 % (95 % -2.3 .. +1.6 %), drag -0.62 % +- 0.38 %: pass; growth +1.4 % +- 2.4 %.
-- delayed: 28 pairs and 272 managed runs alone; mean C_L managed 0.2646, unmanaged 0.2752; lift
-  -3.9 % +- 3.9 %, drag +0.0 % +- 0.9 %: undecided. A run's mean C_L (about 0.3) scatters by 18-25 %
-  (drag 6 %), so even at no bias the 3 % lift bar needs about 150-300 unmanaged runs (2.3 min of
-  one core each for this timing) and more managed ones. The unmanaged runs do not depend on the
-  merge: those of the earlier rule's two pairs are in this arm.
+- symmetric: 85 pairs; mean C_L managed 0.8858, unmanaged 0.8815; lift +0.49 % +- 0.57 % (95 %
+  -0.64 .. +1.63 %; batch +-0.78 %), drag +0.63 % +- 0.58 %: pass; growth -0.5 % +- 1.2 %.
+- advanced: 161 pairs; mean C_L managed 0.7621, unmanaged 0.7726; lift -1.36 % +- 0.87 % (95 %
+  -3.09 .. +0.37 %; batch +-0.71 %), drag -0.29 % +- 0.35 %: undecided (about 178 pairs at the
+  present estimates); growth +0.3 % +- 1.8 %. The pairs beyond the first 69 were run, until a
+  clock time set beforehand, once the managed runs alone had been taken out of the change.
+- delayed: 37 pairs; mean C_L managed 0.2726, unmanaged 0.2802; lift -2.7 % +- 5.2 %, drag +0.7 %
+  +- 1.1 %: undecided. A run's mean C_L (about 0.3) scatters by 20-25 % (drag 5 %) and the runs of
+  a pair hardly correlate, so the 3 % lift bar needs several hundred pairs (2.3 min of one core
+  for each unmanaged run of this timing). The unmanaged runs do not depend on the merge.
+
+Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
+with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
+-1.29 % +- 1.18 %.
 
 How the rule came about. The earlier rule (``hard_rule="oldest"`` at a hard count of 600: above it
 the oldest vortex merged whatever the criterion, with a partner of either sign once no same-sign one
-was left under the cap) passed the advanced timing (69 pairs and 231 managed runs alone: lift -0.24
-% +- 0.98 %, drag -0.93 % +- 0.36 %) and failed the symmetric one (85 pairs and 215 managed: lift
-+3.60 % +- 0.45 %, drag +3.97 % +- 0.47 %, growth +4.2 % +- 0.9 %: the unmanaged lift falls from
-cycle to cycle as its wake builds up, the merged wake's did not). Every one of its managed runs
+was left under the cap) over the complete pairs: advanced, 161 pairs, lift -0.51 % +- 0.84 %, drag
+-0.26 % +- 0.28 %: pass; symmetric, 85 pairs, lift +3.48 % +- 0.49 % (95 % +2.50 .. +4.47 %), drag
++3.90 % +- 0.53 %: undecided, and its change grows with the age of the wake (+0.9 % over cycles
+2-10, +5.9 % over 11-20; growth +5.0 % +- 1.1 %): the unmanaged lift falls from cycle to cycle as
+its wake builds up, the merged wake's did not. (Under the earlier estimator the symmetric timing
+failed, +3.60 % +- 0.45 %.) Every one of its managed runs
 reached the hard count, where merges are forced on the oldest vortex wherever it is, near the stroke
 too; a merge of vortices of opposite sign takes out the impulse of a vortex pair of the wake, and
 the pairs carry the downwash (the likely cause; what is measured is below). Diagnostics on the
@@ -70,14 +85,15 @@ cycle; the farthest rule at a hard count of 600, +1.95 % +- 0.62 % with the chan
 (+3.6 % over cycles 11-20; at 600 vortices the wake is cut about 5 chords from the stroke), and at
 1000, +0.94 % +- 0.64 % (60 runs) without growth. The count of 1000 was chosen on these and tried on
 the advanced timing (managed runs k = 0-59: -0.99 % +- 1.33 %) before the ensembles above were run
-for every timing. The earlier rule's records stay in the member files (their settings name it; the
-check does not use them), as do its variants (lift change): cap 1 u_ref c, advanced -1.02 % +- 1.14
-% (69 pairs; -2.37 % +- 0.83 % over 174 unmanaged runs of an earlier session), symmetric +1.14 % +-
-0.58 % (60 managed runs); cap 0.25, advanced +2.19 % +- 1.30 %; cap 1 with near 0.5 / 1.5 chords,
-advanced -3.18 % +- 1.23 % / +4.25 % +- 1.43 %; cap 0.5 with limit 600, hard 1200, advanced +0.34 %
-+- 1.47 % (60 pairs each). One pair's change scatters with an SD of about 11 %, and a pair's managed
-and unmanaged means hardly correlate (merging starts within the first cycle), so pairing does not
-shrink the error.
+for every timing. Neither rule passes both the advanced and the symmetric timing today. The earlier
+rule's records stay in the member files (their settings name it; the check does not use them), as
+do its variants (lift change over the pairs): cap 1 u_ref c, advanced -1.02 % +- 1.14 % (69 pairs;
+-2.37 % +- 0.83 % over 174 unmanaged runs of an earlier session), symmetric +0.89 % +- 0.66 % (60
+pairs); cap 0.25, advanced +2.19 % +- 1.30 %; cap 1 with near 0.5 / 1.5 chords, advanced -3.18 %
++- 1.23 % / +4.25 % +- 1.43 %; cap 0.5 with limit 600, hard 1200, advanced +0.34 % +- 1.47 % (60
+pairs each). One pair's change scatters with an SD of about 11 %, and a pair's managed and
+unmanaged means hardly correlate (merging starts within the first cycle), so pairing does not
+shrink the error much.
 """
 
 from __future__ import annotations
@@ -106,13 +122,16 @@ Z95 = 1.959963984540054
 class EnsembleSummary:
     """What the members say.
 
-    pairs: complete members (both runs finished); managed_only: members with a managed run only (the
-    cheap arm, see :func:`summarise`); diverged: the k whose managed or unmanaged run diverged (left
+    pairs: complete members (both runs finished); managed_only: members with a managed run only (not
+    in the change, see :func:`summarise`); diverged: the k whose managed or unmanaged run diverged (left
     out of both arms); managed, unmanaged: each complete pair's mean C_L (aligned, in order of k);
-    n_managed, n_unmanaged: the runs in each arm; mean_managed, mean_unmanaged: each arm's mean C_L;
+    n_managed, n_unmanaged: the finished runs of each kind, pairs or not; mean_managed, mean_unmanaged:
+    each arm's mean C_L over the complete pairs;
     dof, drag_dof: the degrees of freedom of the lift and drag intervals (:func:`_welch_dof`);
-    unmanaged_to_decide: the unmanaged arm's size at which what is still undecided would be decided if
-    the present estimates held (:func:`unmanaged_runs_to_decide`; 0 when decided, inf if no size would do);
+    batch_standard_error: the lift change's error by batch means over neighbouring k (a check on the
+    members' independence, not used by the verdict; :func:`batch_means_error`);
+    pairs_to_decide: the number of complete pairs at which what is still undecided would be decided if
+    the present estimates held (:func:`pairs_to_decide`; 0 when decided, inf if no number would do);
     age: the lift change over the earlier and the later half of the cycles (:func:`age_trend`);
     change: of the ensemble mean lift, managed over unmanaged minus 1; standard_error: of ``change``;
     drag_change and drag_standard_error: the same for the mean drag coefficient; peak_managed_above:
@@ -135,10 +154,11 @@ class EnsembleSummary:
     n_unmanaged: int = 0
     mean_managed: float = math.nan
     mean_unmanaged: float = math.nan
-    unmanaged_to_decide: float = math.nan
+    pairs_to_decide: float = math.nan
     age: AgeTrend | None = None
     dof: float = math.inf
     drag_dof: float = math.inf
+    batch_standard_error: float = math.nan
 
     def reach(self) -> float:
         """The far end of the wider of the lift and drag 95 % intervals, |change| + q SE (inf if unknown)."""
@@ -332,7 +352,7 @@ def _ratio_and_error(m: dict[int, float], u: dict[int, float]) -> tuple[float, f
     method for a ratio of means) and the two means (NaN for an empty sample). The arms may differ in
     size; where both hold the same k the two values are one pair of runs, and their covariance enters:
     var(ln R) = s_m^2 / (n_m M^2) + s_u^2 / (n_u U^2) - 2 n_o c_mu / (n_m n_u M U), with c_mu the
-    sample covariance over the n_o shared members (taken as 0 below 3 of them)."""
+    sample covariance over the n_o shared members (taken as 0 below 2 of them)."""
     n_m, n_u = len(m), len(u)
     mv, uv = np.fromiter(m.values(), float, n_m), np.fromiter(u.values(), float, n_u)
     mean_m = float(mv.mean()) if n_m else math.nan
@@ -344,7 +364,7 @@ def _ratio_and_error(m: dict[int, float], u: dict[int, float]) -> tuple[float, f
         return change, math.inf, mean_m, mean_u
     var = mv.var(ddof=1) / (n_m * mean_m**2) + uv.var(ddof=1) / (n_u * mean_u**2)
     shared = sorted(set(m) & set(u))
-    if len(shared) >= 3:
+    if len(shared) >= 2:
         cov = float(np.cov([m[k] for k in shared], [u[k] for k in shared])[0, 1])
         var -= 2.0 * len(shared) * cov / (n_m * n_u * mean_m * mean_u)
     return change, float(abs(1.0 + change) * math.sqrt(max(var, 0.0))), mean_m, mean_u
@@ -354,7 +374,8 @@ def _welch_dof(m: dict[int, float], u: dict[int, float]) -> float:
     """Degrees of freedom of the change's standard error (:func:`_ratio_and_error`): Welch-Satterthwaite
     on the two arms' relative variance terms a = s_m^2 / (n_m M^2), b = s_u^2 / (n_u U^2),
     (a + b)^2 / (a^2 / (n_m - 1) + b^2 / (n_u - 1)), and at most n_o - 1 where the covariance of n_o
-    shared members enters (a paired difference has n_o - 1). inf for no spread, nan below 2 runs an arm."""
+    shared members enters (a paired difference has n_o - 1; for complete pairs this is the value). inf
+    for no spread in arms without shared members, nan below 2 runs an arm."""
     n_m, n_u = len(m), len(u)
     if n_m < 2 or n_u < 2:
         return math.nan
@@ -364,7 +385,7 @@ def _welch_dof(m: dict[int, float], u: dict[int, float]) -> float:
     den = a * a / (n_m - 1) + b * b / (n_u - 1)
     dof = (a + b) ** 2 / den if den > 0.0 else math.inf
     n_o = len(set(m) & set(u))
-    return float(min(dof, n_o - 1)) if n_o >= 3 else float(dof)
+    return float(min(dof, n_o - 1)) if n_o >= 2 else float(dof)
 
 
 def quantile95(dof: float) -> float:
@@ -379,38 +400,59 @@ def quantile95(dof: float) -> float:
     return float(t.ppf(0.975, dof))
 
 
-def unmanaged_runs_to_decide(m: dict[int, float], u: dict[int, float], bar: float = BAR) -> float:
-    """A planning estimate: the size of the unmanaged arm at which the 95 % interval of the change
-    would clear the bar (inside it for a pass, wholly outside for a fail), if the change and both
-    arms' relative spreads stayed what the samples ``m``, ``u`` (keyed by member k) show now and the
-    managed arm kept its size; the covariance term is left out (the runs of a pair hardly
-    correlate). inf where no unmanaged arm would do (the managed arm's own error, or a change on
-    the bar, is too large), nan with fewer than 2 runs in an arm. The interval's t quantile is taken
-    at the degrees of freedom of the arms at the estimated size (a fixed point, :func:`_welch_dof`).
-    Not a promise: the estimates move as members arrive."""
-    n_m, n_u = len(m), len(u)
-    if n_m < 2 or n_u < 2:
+#: members per block of neighbouring k for the batch-means error (:func:`batch_means_error`)
+BATCH = 10
+
+
+def batch_means_error(m: dict[int, float], u: dict[int, float], block: int = BATCH) -> float:
+    """The change's standard error by batch means, a check on the independence of neighbouring
+    members that :func:`_ratio_and_error` assumes: the pairs (the same keys in ``m`` and ``u``) in
+    order of k, cut into consecutive blocks of ``block`` (a shorter last block dropped), each pair's
+    linearised contribution R (m_k / M - u_k / U) averaged per block, and the SE of the grand mean
+    taken from the spread of the block means. Close to the pairs' SE when members are independent,
+    larger when neighbours correlate. nan below 2 blocks."""
+    shared = sorted(set(m) & set(u))
+    n_b = len(shared) // block
+    if n_b < 2:
         return math.nan
-    mv, uv = np.fromiter(m.values(), float, n_m), np.fromiter(u.values(), float, n_u)
-    ratio = mv.mean() / uv.mean()
-    cv_m2, cv_u2 = mv.var(ddof=1) / mv.mean() ** 2, uv.var(ddof=1) / uv.mean() ** 2
-    margin = abs(bar - abs(ratio - 1.0))
-    a = cv_m2 / n_m
-    q, n = Z95, math.inf
-    for _ in range(50):  # n grows with q and q falls with n: a monotone iteration from the normal quantile
-        room = (margin / (q * abs(ratio))) ** 2 - a  # what the unmanaged term may use of var(ln R)
-        if room <= 0.0:
-            return math.inf
-        n_new = cv_u2 / room
-        if n_new == 0.0 or abs(n_new - n) < 1e-9 * n_new:  # 0: an unmanaged arm without spread
-            break
-        n = n_new
-        b = cv_u2 / n
-        den = a * a / (n_m - 1) + (b * b / (n - 1) if n > 1.0 else math.inf)
-        q = quantile95((a + b) ** 2 / den if den > 0.0 else math.inf)
-        if math.isnan(q):
-            q = quantile95(1.0)
-    return float(n_new)
+    mv = np.array([m[k] for k in shared])
+    uv = np.array([u[k] for k in shared])
+    z = (mv.mean() / uv.mean()) * (mv / mv.mean() - uv / uv.mean())
+    means = z[:n_b * block].reshape(n_b, block).mean(axis=1)
+    return float(means.std(ddof=1) / math.sqrt(n_b))
+
+
+def pairs_to_decide(m: dict[int, float], u: dict[int, float], bar: float = BAR) -> float:
+    """A planning estimate: the number N of complete pairs at which the 95 % interval of the change
+    would clear the bar (inside it for a pass, wholly outside for a fail), if the change and the
+    spread of a pair stayed what the n pairs ``m``, ``u`` (keyed by member k, the same keys) show now:
+    the standard error falls as 1 / sqrt(N) and the t quantile is taken at N - 1 degrees of freedom,
+    so N solves N = n (q(N - 1) SE / margin)^2 (its right side falls as N grows: one root, found by
+    bracketing). Below n where the present pairs decide already (at least 2). inf for a change on
+    the bar (within 1e-12), nan below 2 pairs or without a finite change. Not a promise: the
+    estimates move as members arrive."""
+    from scipy.optimize import brentq
+
+    shared = sorted(set(m) & set(u))
+    n = len(shared)
+    if n < 2:
+        return math.nan
+    change, se, _, _ = _ratio_and_error({k: m[k] for k in shared}, {k: u[k] for k in shared})
+    if not (math.isfinite(change) and math.isfinite(se)):
+        return math.nan
+    margin = abs(bar - abs(change))
+    if margin <= 1e-12:  # a change on the bar (to round-off)
+        return math.inf
+
+    def g(big_n: float) -> float:
+        return big_n - n * (quantile95(big_n - 1.0) * se / margin) ** 2
+
+    if g(2.0) >= 0.0:
+        return 2.0
+    hi = max(4.0, 2.0 * n * (Z95 * se / margin) ** 2)
+    while g(hi) < 0.0:  # g rises to +inf (the quantile falls to 1.96)
+        hi *= 2.0
+    return float(brentq(g, 2.0, hi, xtol=1e-9, rtol=1e-12))
 
 
 def verdict(change: float, standard_error: float, bar: float = BAR, dof: float = math.inf) -> str:
@@ -439,16 +481,19 @@ def _diverged(rec: dict) -> bool:
 def summarise(members: list[dict], bar: float = BAR) -> EnsembleSummary:
     """The ensemble statistics of the members (any order, one record per k).
 
-    The managed arm holds every member with a managed run, the unmanaged arm every member with an
-    unmanaged run: a member may carry its managed run only (the unmanaged run costs ~40x more, and
-    more managed runs still shrink the error, see :func:`_ratio_and_error`). A member with a
-    diverged run is left out of both arms."""
+    The change and its error come from the complete pairs alone: both arms over the same members.
+    Members with a managed run alone are counted (``managed_only``) but stay out of the change: the
+    members are a ladder of rotation phases, not independent draws, and runs of neighbouring k share
+    long-lived features of the wake (module docstring), so an arm over other k than the other arm's
+    compares other flows. A member with a diverged run is left out of both arms."""
     kept = [r for r in members if not _diverged(r)]
     diverged = sorted(int(r["k"]) for r in members if _diverged(r))
     done = complete_members(kept)
+    n_m_all = sum(1 for r in kept if r.get("managed"))
+    n_u_all = sum(1 for r in kept if r.get("unmanaged"))
 
     def arm(key: str, i: int) -> dict[int, float]:
-        return {int(r["k"]): float(r[key][i]) for r in kept if r.get(key)}
+        return {int(r["k"]): float(r[key][i]) for r in done}
 
     lift_m, lift_u = arm("managed", 0), arm("unmanaged", 0)
     change, se, mean_m, mean_u = _ratio_and_error(lift_m, lift_u)
@@ -458,29 +503,28 @@ def summarise(members: list[dict], bar: float = BAR) -> EnsembleSummary:
     lift_v, drag_v = verdict(change, se, bar, dof), verdict(d_change, d_se, bar, d_dof)
     overall = "fail" if "fail" in (lift_v, drag_v) else "pass" if lift_v == drag_v == "pass" else "undecided"
     # while undecided, the larger need of lift and drag, each as far as it is undecided itself
-    need = [unmanaged_runs_to_decide(m_, u_, bar) for v_, m_, u_ in ((lift_v, lift_m, lift_u), (drag_v, drag_m, drag_u))
+    need = [pairs_to_decide(m_, u_, bar) for v_, m_, u_ in ((lift_v, lift_m, lift_u), (drag_v, drag_m, drag_u))
             if v_ == "undecided" and overall == "undecided"]
     to_decide = float(max(need, key=lambda x: (math.isnan(x), x))) if need else 0.0
     above = sum(1 for r in done if r["managed"][1] > r["unmanaged"][1])
     return EnsembleSummary(
         len(done), diverged, np.array([r["managed"][0] for r in done]), np.array([r["unmanaged"][0] for r in done]),
-        change, se, d_change, d_se, above, overall, managed_only=len(lift_m) - len(done), n_managed=len(lift_m),
-        n_unmanaged=len(lift_u), mean_managed=mean_m, mean_unmanaged=mean_u, unmanaged_to_decide=to_decide,
-        age=age_trend(kept), dof=dof, drag_dof=d_dof)
+        change, se, d_change, d_se, above, overall, managed_only=n_m_all - len(done), n_managed=n_m_all,
+        n_unmanaged=n_u_all, mean_managed=mean_m, mean_unmanaged=mean_u, pairs_to_decide=to_decide,
+        age=age_trend(done), dof=dof, drag_dof=d_dof, batch_standard_error=batch_means_error(lift_m, lift_u))
 
 
 def to_decide_text(s: EnsembleSummary) -> str:
-    """``s.unmanaged_to_decide`` in words, for the CLI and the report."""
-    n = s.unmanaged_to_decide
+    """``s.pairs_to_decide`` in words, for the CLI and the report."""
+    n = s.pairs_to_decide
     if n == 0.0:
         return "decided"
     if math.isnan(n):
-        return "not estimated (fewer than 2 runs in an arm)"
+        return "not estimated (fewer than 2 complete pairs, or no finite change)"
     if math.isinf(n):
-        return ("no number of unmanaged runs alone, at the present estimates (the managed arm's own error is too "
-                "large, or the change sits on the bar): add managed runs (--managed)")
-    total = max(math.ceil(n), s.n_unmanaged + 1)
-    return f"about {total} unmanaged runs in all ({total - s.n_unmanaged} more), at the present estimates"
+        return "no number of pairs, at the present estimates (the change sits on the bar)"
+    total = max(math.ceil(n), s.pairs + 1)
+    return f"about {total} complete pairs in all ({total - s.pairs} more), at the present estimates"
 
 
 def load_members(path: Path) -> list[dict]:
@@ -524,15 +568,24 @@ def _member_job(job: _MemberJob) -> dict:
     return run_member(*job)
 
 
+#: an unmanaged 20-cycle run costs about this many managed ones (the ETA's prior for a kind not yet seen)
+UNMANAGED_COST_RATIO = 40.0
+
+
 def _eta(left: list[bool], walls: dict[bool, list[float]], workers: int) -> float:
     """Seconds until the jobs ``left`` (True: with an unmanaged run) are done on ``workers`` processes,
-    each priced at the mean wall time of the finished jobs of its kind in ``walls`` (the two kinds are
-    ~40x apart), a kind not yet seen at the mean of all. Runs under way count whole."""
-    seen = walls[True] + walls[False]
-    if not left or not seen:
-        return 0.0 if not left else math.nan
-    cost = {kind: float(np.mean(w)) if w else float(np.mean(seen)) for kind, w in walls.items()}
-    return sum(cost[kind] for kind in left) / max(1, min(workers, len(left)))
+    each priced at the mean wall time of the finished jobs of its kind in ``walls``, a kind not yet
+    seen at the other's times or over :data:`UNMANAGED_COST_RATIO`; no sooner than the dearest job
+    left (one job runs on one worker). Runs under way count whole; nan before any job finished."""
+    if not left:
+        return 0.0
+    seen = {kind: float(np.mean(w)) for kind, w in walls.items() if w}
+    if not seen:
+        return math.nan
+    cost = {True: seen.get(True, seen.get(False, 0.0) * UNMANAGED_COST_RATIO),
+            False: seen.get(False, seen.get(True, 0.0) / UNMANAGED_COST_RATIO)}
+    prices = [cost[kind] for kind in left]
+    return max(sum(prices) / max(1, min(workers, len(prices))), max(prices))
 
 
 def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 70, cycles: int = 20,
@@ -620,7 +673,8 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
         pending.discard(rec["k"])
         eta = _eta([heavy[k] for k in pending], walls, workers)
         say(f"  {done}/{len(jobs)} k={rec['k']} ({rec['wall_s']:.0f} s): {s.pairs} complete pairs and "
-            f"{s.managed_only} managed runs alone, change {100 * s.change:+.2f} % +- {100 * s.standard_error:.2f} % "
+            f"{s.managed_only} managed runs alone (not in the change), change {100 * s.change:+.2f} % +- "
+            f"{100 * s.standard_error:.2f} % "
             f"(1 SE), {s.verdict}; elapsed {elapsed:.0f} s, ETA {eta:.0f} s")
 
     if workers == 1 or len(jobs) <= 1:
@@ -650,8 +704,9 @@ class AgeTrend:
 
     early, late: the cycles (1-based, inclusive) of the two halves; change_early, change_late: the
     lift change of the ensemble mean over each half, managed over unmanaged minus 1; growth:
-    change_late - change_early; standard_error: of ``growth``; n_managed, n_unmanaged: the runs
-    with per-cycle means (records written before those were stored lack them)."""
+    change_late - change_early; standard_error: of ``growth``; n_managed, n_unmanaged: the runs of
+    each arm in it, one per pair: the trend is taken over the complete pairs whose two runs both have
+    per-cycle means (records written before those were stored lack them)."""
 
     early: tuple[int, int]
     late: tuple[int, int]
@@ -666,27 +721,28 @@ class AgeTrend:
 def age_trend(members: list[dict]) -> AgeTrend:
     """Whether the merging's lift change grows as the wake ages: the change of the ensemble mean lift
     over the later half of the cycles minus that over the earlier half (cycle 1, the start from
-    rest, left out), from the per-cycle means ("<arm>_cycles") of every run that has them (diverged
-    members left out). Standard error by the delta method, with the covariance of a run's two halves
-    within each arm and the arms independent (the runs of a pair hardly correlate)."""
-    m, u = cycle_lifts(members, "managed"), cycle_lifts(members, "unmanaged")
-    n_cyc = m.shape[1] if m.size else u.shape[1] if u.size else 0
+    rest, left out), from the per-cycle means ("<arm>_cycles") of the members whose two runs both
+    have them (diverged members left out; the same members in both arms, as for the change).
+    Standard error by the delta method over the members' four half-means (managed early and late,
+    unmanaged early and late) and their covariance."""
+    both = [r for r in members if not _diverged(r) and all(r.get(a) and r.get(a + "_cycles")
+                                                           for a in ("managed", "unmanaged"))]
+    pm, pu = cycle_lifts(both, "managed"), cycle_lifts(both, "unmanaged")
+    n_cyc = pm.shape[1] if pm.size else 0
     mid = 1 + (n_cyc - 1) // 2
     early, late = ((2, mid), (mid + 1, n_cyc)) if n_cyc >= 3 else ((0, 0), (0, 0))
-    if len(m) < 2 or len(u) < 2 or n_cyc < 3 or u.shape[1] != n_cyc:
-        return AgeTrend(early, late, math.nan, math.nan, math.nan, math.inf, len(m), len(u))
-    parts = {}
-    for name, a in (("m", m), ("u", u)):
-        x = np.column_stack([a[:, 1:mid].mean(axis=1), a[:, mid:].mean(axis=1)])  # (early, late) per run
-        parts[name] = (x.mean(axis=0), np.cov(x.T) / len(x))
-    (me, ml), cov_m = parts["m"]
-    (ue, ul), cov_u = parts["u"]
-    # growth = ml / ul - me / ue; gradients in (early, late) order
-    g_m = np.array([-1.0 / ue, 1.0 / ul])
-    g_u = np.array([me / ue**2, -ml / ul**2])
-    var = float(g_m @ cov_m @ g_m + g_u @ cov_u @ g_u)
+    if len(both) < 3 or n_cyc < 3 or pu.shape[1] != n_cyc:
+        return AgeTrend(early, late, math.nan, math.nan, math.nan, math.inf, len(both), len(both))
+    x = np.column_stack([pm[:, 1:mid].mean(axis=1), pm[:, mid:].mean(axis=1),
+                         pu[:, 1:mid].mean(axis=1), pu[:, mid:].mean(axis=1)])  # per member
+    me, ml, ue, ul = x.mean(axis=0)
+    cov = np.cov(x.T) / len(x)
+    # growth = ml / ul - me / ue; gradient in (me, ml, ue, ul) order
+    g = np.array([-1.0 / ue, 1.0 / ul, me / ue**2, -ml / ul**2])
+    var = float(g @ cov @ g)
     c_e, c_l = me / ue - 1.0, ml / ul - 1.0
-    return AgeTrend(early, late, float(c_e), float(c_l), float(c_l - c_e), math.sqrt(max(var, 0.0)), len(m), len(u))
+    return AgeTrend(early, late, float(c_e), float(c_l), float(c_l - c_e), math.sqrt(max(var, 0.0)), len(both),
+                    len(both))
 
 
 def running_change(members: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -742,14 +798,15 @@ def plot_ensemble(summary: EnsembleSummary, members: list[dict], png_path: Path,
     ax1.set_ylim(-lim, lim)
     ax1.set_title(f"verdict: {summary.verdict}")
     ax1.legend(fontsize=8)
+    pairs = complete_members([r for r in members if not _diverged(r)])
     for i, arm in enumerate(("managed", "unmanaged")):
-        a = cycle_lifts(members, arm)
+        a = cycle_lifts([r for r in pairs if r.get("managed_cycles") and r.get("unmanaged_cycles")], arm)
         if len(a) >= 2:
             mean, se_c = a.mean(axis=0), a.std(axis=0, ddof=1) / math.sqrt(len(a))
             cyc = np.arange(1, a.shape[1] + 1)
             q = quantile95(len(a) - 1)
             ax2.fill_between(cyc, mean - q * se_c, mean + q * se_c, color=f"C{i}", alpha=0.2)
-            ax2.plot(cyc, mean, f"C{i}o-", ms=3, label=f"{arm} ({len(a)} runs)")
+            ax2.plot(cyc, mean, f"C{i}o-", ms=3, label=f"{arm} ({len(a)} runs of the pairs)")
     ax2.set_xlabel("cycle")
     ax2.set_ylabel("ensemble mean C_L of the cycle (95 % band)")
     age = summary.age
