@@ -41,18 +41,6 @@ def test_verdict_with_few_degrees_of_freedom_uses_students_t():
     assert math.isnan(hwe.quantile95(0.5)) and hwe.verdict(0.0, 0.001, dof=math.nan) == "undecided"
 
 
-def test_welch_degrees_of_freedom():
-    """Equal arms of equal spread, unpaired: 2 (n - 1); one arm's term dominant: that arm's n - 1;
-    shared members cap it at their number less one."""
-    rng = np.random.default_rng(2)
-    x, y = _sample(rng, 10, 1.0, 0.1), _sample(rng, 10, 1.0, 0.1)
-    assert hwe._welch_dof(dict(enumerate(x)), {100 + k: v for k, v in enumerate(y)}) == pytest.approx(18.0)
-    big, small = _sample(rng, 400, 1.0, 0.01), _sample(rng, 12, 1.0, 0.3)
-    assert hwe._welch_dof(dict(enumerate(big)), {1000 + k: v for k, v in enumerate(small)}) == \
-        pytest.approx(11.0, rel=1e-3)
-    assert hwe._welch_dof(dict(enumerate(x)), dict(enumerate(y))) == 9.0
-
-
 def test_summary_statistics_follow_from_the_members():
     rng = np.random.default_rng(7)
     m = 0.73 + 0.04 * rng.standard_normal(30)

@@ -12,7 +12,7 @@ question is decided by the change of the ensemble mean over the complete pairs,
 and its standard error (delta method, :func:`_ratio_and_error`, with the covariance of a pair's two
 runs). The verdict compares the 95 % interval change +- q SE with the bar: "pass" if it lies inside
 (-bar, bar), "fail" if it lies wholly outside, else "undecided". q is Student's t quantile (0.975) at
-pairs - 1 degrees of freedom (:func:`_welch_dof`), 1.96 for many pairs; with a few pairs a normal
+pairs - 1 degrees of freedom, 1.96 for many pairs; with a few pairs a normal
 quantile would pass intervals that are too narrow.
 
 Only the complete pairs enter. The members are a ladder of rotation phases, not independent draws,
@@ -127,7 +127,7 @@ class EnsembleSummary:
     out of both arms); managed, unmanaged: each complete pair's mean C_L (aligned, in order of k);
     n_managed, n_unmanaged: the finished runs of each kind, pairs or not; mean_managed, mean_unmanaged:
     each arm's mean C_L over the complete pairs;
-    dof, drag_dof: the degrees of freedom of the lift and drag intervals (:func:`_welch_dof`);
+    dof, drag_dof: the degrees of freedom of the lift and drag intervals (pairs - 1, nan below 2);
     batch_standard_error: the lift change's error by batch means over neighbouring k (a check on the
     members' independence, not used by the verdict; :func:`batch_means_error`);
     pairs_to_decide: the number of complete pairs at which what is still undecided would be decided if
@@ -370,24 +370,6 @@ def _ratio_and_error(m: dict[int, float], u: dict[int, float]) -> tuple[float, f
     return change, float(abs(1.0 + change) * math.sqrt(max(var, 0.0))), mean_m, mean_u
 
 
-def _welch_dof(m: dict[int, float], u: dict[int, float]) -> float:
-    """Degrees of freedom of the change's standard error (:func:`_ratio_and_error`): Welch-Satterthwaite
-    on the two arms' relative variance terms a = s_m^2 / (n_m M^2), b = s_u^2 / (n_u U^2),
-    (a + b)^2 / (a^2 / (n_m - 1) + b^2 / (n_u - 1)), and at most n_o - 1 where the covariance of n_o
-    shared members enters (a paired difference has n_o - 1; for complete pairs this is the value). inf
-    for no spread in arms without shared members, nan below 2 runs an arm."""
-    n_m, n_u = len(m), len(u)
-    if n_m < 2 or n_u < 2:
-        return math.nan
-    mv, uv = np.fromiter(m.values(), float, n_m), np.fromiter(u.values(), float, n_u)
-    a = mv.var(ddof=1) / (n_m * mv.mean() ** 2)
-    b = uv.var(ddof=1) / (n_u * uv.mean() ** 2)
-    den = a * a / (n_m - 1) + b * b / (n_u - 1)
-    dof = (a + b) ** 2 / den if den > 0.0 else math.inf
-    n_o = len(set(m) & set(u))
-    return float(min(dof, n_o - 1)) if n_o >= 2 else float(dof)
-
-
 def quantile95(dof: float) -> float:
     """The two-sided 95 % quantile of Student's t at ``dof`` degrees of freedom (1.96 at inf; nan
     for nan or dof < 1, where no interval is given)."""
@@ -422,23 +404,19 @@ def batch_means_error(m: dict[int, float], u: dict[int, float], block: int = BAT
     return float(means.std(ddof=1) / math.sqrt(n_b))
 
 
-def pairs_to_decide(m: dict[int, float], u: dict[int, float], bar: float = BAR) -> float:
+def pairs_to_decide(n: int, change: float, standard_error: float, bar: float = BAR) -> float:
     """A planning estimate: the number N of complete pairs at which the 95 % interval of the change
     would clear the bar (inside it for a pass, wholly outside for a fail), if the change and the
-    spread of a pair stayed what the n pairs ``m``, ``u`` (keyed by member k, the same keys) show now:
-    the standard error falls as 1 / sqrt(N) and the t quantile is taken at N - 1 degrees of freedom,
+    spread of a pair stayed what the n pairs show now (``change`` +- ``standard_error``): the
+    standard error falls as 1 / sqrt(N) and the t quantile is taken at N - 1 degrees of freedom,
     so N solves N = n (q(N - 1) SE / margin)^2 (its right side falls as N grows: one root, found by
     bracketing). Below n where the present pairs decide already (at least 2). inf for a change on
     the bar (within 1e-12), nan below 2 pairs or without a finite change. Not a promise: the
     estimates move as members arrive."""
     from scipy.optimize import brentq
 
-    shared = sorted(set(m) & set(u))
-    n = len(shared)
-    if n < 2:
-        return math.nan
-    change, se, _, _ = _ratio_and_error({k: m[k] for k in shared}, {k: u[k] for k in shared})
-    if not (math.isfinite(change) and math.isfinite(se)):
+    se = standard_error
+    if n < 2 or not (math.isfinite(change) and math.isfinite(se)):
         return math.nan
     margin = abs(bar - abs(change))
     if margin <= 1e-12:  # a change on the bar (to round-off)
@@ -499,11 +477,11 @@ def summarise(members: list[dict], bar: float = BAR) -> EnsembleSummary:
     change, se, mean_m, mean_u = _ratio_and_error(lift_m, lift_u)
     drag_m, drag_u = arm("managed", 2), arm("unmanaged", 2)
     d_change, d_se, _, _ = _ratio_and_error(drag_m, drag_u)
-    dof, d_dof = _welch_dof(lift_m, lift_u), _welch_dof(drag_m, drag_u)
+    dof = d_dof = float(len(done) - 1) if len(done) >= 2 else math.nan
     lift_v, drag_v = verdict(change, se, bar, dof), verdict(d_change, d_se, bar, d_dof)
     overall = "fail" if "fail" in (lift_v, drag_v) else "pass" if lift_v == drag_v == "pass" else "undecided"
     # while undecided, the larger need of lift and drag, each as far as it is undecided itself
-    need = [pairs_to_decide(m_, u_, bar) for v_, m_, u_ in ((lift_v, lift_m, lift_u), (drag_v, drag_m, drag_u))
+    need = [pairs_to_decide(len(done), c_, se_, bar) for v_, c_, se_ in ((lift_v, change, se), (drag_v, d_change, d_se))
             if v_ == "undecided" and overall == "undecided"]
     to_decide = float(max(need, key=lambda x: (math.isnan(x), x))) if need else 0.0
     above = sum(1 for r in done if r["managed"][1] > r["unmanaged"][1])
