@@ -119,8 +119,6 @@ def test_wake_management_at_45_deg_over_100_chords():
 
 DELAYED_ENSEMBLE = ("undecided: 37 pairs, lift -2.7 % +- 5.2 %, drag +0.7 % +- 1.1 % (1 SE); a run's mean C_L "
                     "(about 0.3) scatters by 20-25 %, so the 3 % bar needs several hundred pairs")
-ADVANCED_ENSEMBLE = ("undecided: 161 pairs, lift -1.36 % +- 0.87 % (95 % -3.09 .. +0.37 %), drag -0.29 % +- 0.35 %; "
-                     "about 178 pairs at the present estimates")
 
 
 @pytest.mark.parametrize("timing", ["advanced"])
@@ -138,7 +136,7 @@ def test_wake_management_over_20_hover_cycles(timing):
 
 
 @pytest.mark.parametrize("timing", [
-    pytest.param("advanced", marks=pytest.mark.xfail(strict=True, reason=ADVANCED_ENSEMBLE)),
+    "advanced",
     "symmetric",
     pytest.param("delayed", marks=pytest.mark.xfail(strict=True, reason=DELAYED_ENSEMBLE)),
 ])
@@ -146,9 +144,10 @@ def test_wake_management_over_20_hover_cycles_by_the_shipped_ensemble(timing):
     """The 20-cycle hover bar over the ensemble of rotation phases shipped with the package, with the
     check's merge (the farthest vortex merging above 1000): the 95 % interval (t, over the complete
     pairs) of the change of the ensemble mean lift and drag inside +-3 % (symmetric, 85 pairs: lift
-    +0.49 % +- 0.57 %, drag +0.63 % +- 0.58 %, 1 SE). The members are this machine kind's (their
-    fingerprint); elsewhere there is nothing to judge. The xfails are strict: once the shipped members
-    decide the advanced or the delayed timing, its test says so."""
+    +0.49 % +- 0.57 %, drag +0.63 % +- 0.58 %; advanced, 395 pairs: lift -1.79 % +- 0.54 %, 95 %
+    -2.86 .. -0.72 %, drag -0.66 % +- 0.22 %; 1 SE). The members are this machine kind's (their
+    fingerprint); elsewhere there is nothing to judge. The xfail is strict: once the shipped members
+    decide the delayed timing, its test says so."""
     r = checks.section_hover_wake_ensemble(timing)
     if r.data["summary"].pairs < 2:
         pytest.skip("no shipped ensemble member under this machine's model fingerprint: " + r.detail)

@@ -22,7 +22,7 @@ up to 8.6 SE in a cycle's mean lift (symmetric, cycle 3; cycles 6-20 together 3.
 delayed 3-cycle pairs, the second cycle's lift of blocks of 20 neighbouring members differs between
 blocks far beyond their scatter (one-way F(9, 190) = 6.1 in either arm). So an arm over other k
 than the other arm's compares other flows: the earlier design, which let managed runs beyond the
-pairs join the managed arm (they cost a managed run, 4-30 s, against 2.5-3.5 min for an unmanaged
+pairs join the managed arm (they cost a managed run, 4-30 s, against 1-3.5 min for an unmanaged
 one), was biased by about 1 % and passed the advanced timing on it. Such runs may still be made
 (``n_managed``, ``--managed``, for the managed arm's own statistics) but stay out of the change.
 Independent members (phases drawn at random instead of a ladder) would let the arms differ in size
@@ -53,27 +53,32 @@ over 2-10, :func:`age_trend`):
 
 - symmetric: 85 pairs; mean C_L managed 0.8858, unmanaged 0.8815; lift +0.49 % +- 0.57 % (95 %
   -0.64 .. +1.63 %; batch +-0.78 %), drag +0.63 % +- 0.58 %: pass; growth -0.5 % +- 1.2 %.
-- advanced: 161 pairs; mean C_L managed 0.7621, unmanaged 0.7726; lift -1.36 % +- 0.87 % (95 %
-  -3.09 .. +0.37 %; batch +-0.71 %), drag -0.29 % +- 0.35 %: undecided (about 178 pairs at the
-  present estimates); growth +0.3 % +- 1.8 %. The pairs beyond the first 69 were run, until a
-  clock time set beforehand, once the managed runs alone had been taken out of the change.
+- advanced: 395 pairs; mean C_L managed 0.7620, unmanaged 0.7758; lift -1.79 % +- 0.54 % (95 %
+  -2.86 .. -0.72 %; batch +-0.43 %), drag -0.66 % +- 0.22 %: pass; growth -0.1 % +- 1.1 %. Merging
+  lowers this timing's lift by about 2 % (the interval excludes 0), inside the bar. The pairs were
+  run in stages, each to a stopping point set beforehand whatever its outcome: 69 pairs (the
+  earlier estimator, below), 161 (a clock time), 200 (-1.89 % +- 0.78 %, 95 % -3.42 .. -0.35 %:
+  undecided), then 400 pairs or a clock time, whichever first (395). The verdict is the 95 %
+  interval at the last look; allowing for the earlier looks as well (a constant boundary over the
+  four looks that holds 2.5 % a side, Pocock's, q = 2.39 by simulating them) its lower end would
+  be -3.08 %, on the bar.
 - delayed: 37 pairs; mean C_L managed 0.2726, unmanaged 0.2802; lift -2.7 % +- 5.2 %, drag +0.7 %
   +- 1.1 %: undecided. A run's mean C_L (about 0.3) scatters by 20-25 % (drag 5 %) and the runs of
-  a pair hardly correlate, so the 3 % lift bar needs several hundred pairs (2.3 min of one core
+  a pair hardly correlate, so the 3 % lift bar needs several hundred pairs (1-2.5 min of one core
   for each unmanaged run of this timing). The unmanaged runs do not depend on the merge.
 
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
 -1.29 % +- 1.18 %.
 
-How the rule came about. The earlier rule (``hard_rule="oldest"`` at a hard count of 600: above it
-the oldest vortex merged whatever the criterion, with a partner of either sign once no same-sign one
-was left under the cap) over the complete pairs: advanced, 161 pairs, lift -0.51 % +- 0.84 %, drag
--0.26 % +- 0.28 %: pass; symmetric, 85 pairs, lift +3.48 % +- 0.49 % (95 % +2.50 .. +4.47 %), drag
-+3.90 % +- 0.53 %: undecided, and its change grows with the age of the wake (+0.9 % over cycles
-2-10, +5.9 % over 11-20; growth +5.0 % +- 1.1 %): the unmanaged lift falls from cycle to cycle as
-its wake builds up, the merged wake's did not. (Under the earlier estimator the symmetric timing
-failed, +3.60 % +- 0.45 %.) Every one of its managed runs
+How the rule came about. The earlier rule (``hard_rule="oldest"`` at a hard count of 600: above it the
+oldest vortex merged whatever the criterion, with a partner of either sign once no same-sign one was
+left under the cap) over the complete pairs: advanced, 300 pairs (its managed runs stop at k = 299),
+lift -1.74 % +- 0.60 %, drag -0.99 % +- 0.22 %: pass (161 pairs: -0.51 % +- 0.84 %); symmetric, 85
+pairs, lift +3.48 % +- 0.49 % (95 % +2.50 .. +4.47 %), drag +3.90 % +- 0.53 %: undecided, and its change
+grows with the age of the wake (+0.9 % over cycles 2-10, +5.9 % over 11-20; growth +5.0 % +- 1.1 %): the
+unmanaged lift falls from cycle to cycle as its wake builds up, the merged wake's did not. (Under the
+earlier estimator the symmetric timing failed, +3.60 % +- 0.45 %.) Every one of its managed runs
 reached the hard count, where merges are forced on the oldest vortex wherever it is, near the stroke
 too; a merge of vortices of opposite sign takes out the impulse of a vortex pair of the wake, and
 the pairs carry the downwash (the likely cause; what is measured is below). Diagnostics on the
@@ -626,7 +631,7 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
     say(f"hover wake ensemble ({timing}, {cycles} cycles, {steps_per_cycle} steps per cycle{merge_text}): "
         f"{len(members)} members stored in {path.name}{where}, {len(jobs)} to run on "
         f"{workers} worker(s), {n_reuse} of them re-using a stored unmanaged run, {n_unmanaged} unmanaged runs; a "
-        "20-cycle unmanaged run is about 2.5-3.5 min of one core, a managed one 4-30 s")
+        "20-cycle unmanaged run is about 1-3.5 min of one core (by machine), a managed one 4-30 s")
 
     def wanted() -> list[dict]:
         return [r if k < n_pairs else {key: v for key, v in r.items() if not key.startswith("unmanaged")}
