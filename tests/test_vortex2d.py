@@ -117,7 +117,7 @@ def test_wake_management_at_45_deg_over_100_chords():
     assert r.passed, r
 
 
-DELAYED_ENSEMBLE = ("undecided: 37 pairs, lift -2.7 % +- 5.2 %, drag +0.7 % +- 1.1 % (1 SE); a run's mean C_L "
+DELAYED_ENSEMBLE = ("undecided: 84 pairs, lift -5.7 % +- 3.3 %, drag +0.9 % +- 0.9 % (1 SE); a run's mean C_L "
                     "(about 0.3) scatters by 20-25 %, so the 3 % bar needs several hundred pairs")
 
 

@@ -62,8 +62,9 @@ over 2-10, :func:`age_trend`):
   interval at the last look; allowing for the earlier looks as well (a constant boundary over the
   four looks that holds 2.5 % a side, Pocock's, q = 2.39 by simulating them) its lower end would
   be -3.08 %, on the bar.
-- delayed: 37 pairs; mean C_L managed 0.2726, unmanaged 0.2802; lift -2.7 % +- 5.2 %, drag +0.7 %
-  +- 1.1 %: undecided. A run's mean C_L (about 0.3) scatters by 20-25 % (drag 5 %) and the runs of
+- delayed: 84 pairs; mean C_L managed 0.2662, unmanaged 0.2824; lift -5.7 % +- 3.3 % (95 % -12.3 ..
+  +0.8 %), drag +0.9 % +- 0.9 %: undecided (about 476 pairs at the present estimates). A run's mean
+  C_L (about 0.3) scatters by 20-25 % (drag 5 %) and the runs of
   a pair hardly correlate, so the 3 % lift bar needs several hundred pairs (1-2.5 min of one core
   for each unmanaged run of this timing). The unmanaged runs do not depend on the merge.
 
