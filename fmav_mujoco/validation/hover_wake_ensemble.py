@@ -64,42 +64,45 @@ over 2-10, :func:`age_trend`):
   be -3.08 %, on the bar.
 - delayed: 84 pairs; mean C_L managed 0.2662, unmanaged 0.2824; lift -5.7 % +- 3.3 % (95 % -12.3 ..
   +0.8 %), drag +0.9 % +- 0.9 %: undecided (about 476 pairs at the present estimates). A run's mean
-  C_L (about 0.3) scatters by 20-25 % (drag 5 %) and the runs of
-  a pair hardly correlate, so the 3 % lift bar needs several hundred pairs (1-2.5 min of one core
-  for each unmanaged run of this timing). The unmanaged runs do not depend on the merge.
+  C_L (about 0.3) scatters by 20-25 % (drag 5 %) and the runs of a pair hardly correlate (a pair's
+  difference scatters by about 30 % of the mean), so the 3 % lift bar needs several hundred pairs
+  (1-2.5 min of one core for each unmanaged run of this timing). The unmanaged runs do not depend on
+  the merge. Stopping rule, set at 84 pairs before any further run: the one decisive look is at 480
+  complete pairs (chosen from the estimate above, so a sample-size re-estimation), whatever it
+  shows; the runs stop between sessions at clock times that are not looks.
 
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
 -1.29 % +- 1.18 %.
 
-How the rule came about. The earlier rule (``hard_rule="oldest"`` at a hard count of 600: above it the
-oldest vortex merged whatever the criterion, with a partner of either sign once no same-sign one was
-left under the cap) over the complete pairs: advanced, 300 pairs (its managed runs stop at k = 299),
-lift -1.74 % +- 0.60 %, drag -0.99 % +- 0.22 %: pass (161 pairs: -0.51 % +- 0.84 %); symmetric, 85
-pairs, lift +3.48 % +- 0.49 % (95 % +2.50 .. +4.47 %), drag +3.90 % +- 0.53 %: undecided, and its change
-grows with the age of the wake (+0.9 % over cycles 2-10, +5.9 % over 11-20; growth +5.0 % +- 1.1 %): the
-unmanaged lift falls from cycle to cycle as its wake builds up, the merged wake's did not. (Under the
-earlier estimator the symmetric timing failed, +3.60 % +- 0.45 %.) Every one of its managed runs
-reached the hard count, where merges are forced on the oldest vortex wherever it is, near the stroke
-too; a merge of vortices of opposite sign takes out the impulse of a vortex pair of the wake, and
-the pairs carry the downwash (the likely cause; what is measured is below). Diagnostics on the
-symmetric timing against its 85 stored unmanaged runs (managed runs from k = 0, not shipped): no
-hard count at all, lift +0.0 % +- 0.7 % (34 runs), but a count that grows by about 40 vortices a
-cycle (2900 after 60 cycles: a capped wake's sum |G| grows by what every stroke sheds, so a strength
-cap alone cannot bound it); the cap lifted above the hard count, a runaway merged vortex in the 14th
-cycle; the farthest rule at a hard count of 600, +1.95 % +- 0.62 % with the change still growing
-(+3.6 % over cycles 11-20; at 600 vortices the wake is cut about 5 chords from the stroke), and at
-1000, +0.94 % +- 0.64 % (60 runs) without growth. The count of 1000 was chosen on these and tried on
-the advanced timing (managed runs k = 0-59: -0.99 % +- 1.33 %) before the ensembles above were run
-for every timing. Neither rule passes both the advanced and the symmetric timing today. The earlier
-rule's records stay in the member files (their settings name it; the check does not use them), as
-do its variants (lift change over the pairs): cap 1 u_ref c, advanced -1.02 % +- 1.14 % (69 pairs;
--2.37 % +- 0.83 % over 174 unmanaged runs of an earlier session), symmetric +0.89 % +- 0.66 % (60
-pairs); cap 0.25, advanced +2.19 % +- 1.30 %; cap 1 with near 0.5 / 1.5 chords, advanced -3.18 %
-+- 1.23 % / +4.25 % +- 1.43 %; cap 0.5 with limit 600, hard 1200, advanced +0.34 % +- 1.47 % (60
-pairs each). One pair's change scatters with an SD of about 11 %, and a pair's managed and
-unmanaged means hardly correlate (merging starts within the first cycle), so pairing does not
-shrink the error much.
+How the rule came about. The earlier rule (``hard_rule="oldest"`` at a hard count of 600: above it
+the oldest vortex merged whatever the criterion, with a partner of either sign once no same-sign one
+was left under the cap) over the complete pairs: advanced, 300 pairs (its managed runs stop at k =
+299), lift -1.74 % +- 0.60 %, drag -0.99 % +- 0.22 %: pass (161 pairs: -0.51 % +- 0.84 %);
+symmetric, 85 pairs, lift +3.48 % +- 0.49 % (95 % +2.50 .. +4.47 %), drag +3.90 % +- 0.53 %:
+undecided, and its change grows with the age of the wake (+0.9 % over cycles 2-10, +5.9 % over
+11-20; growth +5.0 % +- 1.1 %): the unmanaged lift falls from cycle to cycle as its wake builds up,
+the merged wake's did not. (Under the earlier estimator the symmetric timing failed, +3.60 % +- 0.45
+%.) Every one of its managed runs reached the hard count, where merges are forced on the oldest
+vortex wherever it is, near the stroke too; a merge of vortices of opposite sign takes out the
+impulse of a vortex pair of the wake, and the pairs carry the downwash (the likely cause; what is
+measured is below). Diagnostics on the symmetric timing against its 85 stored unmanaged runs
+(managed runs from k = 0, not shipped): no hard count at all, lift +0.0 % +- 0.7 % (34 runs), but a
+count that grows by about 40 vortices a cycle (2900 after 60 cycles: a capped wake's sum |G| grows
+by what every stroke sheds, so a strength cap alone cannot bound it); the cap lifted above the hard
+count, a runaway merged vortex in the 14th cycle; the farthest rule at a hard count of 600, +1.95 %
++- 0.62 % with the change still growing (+3.6 % over cycles 11-20; at 600 vortices the wake is cut
+about 5 chords from the stroke), and at 1000, +0.94 % +- 0.64 % (60 runs) without growth. The count
+of 1000 was chosen on these and tried on the advanced timing (managed runs k = 0-59: -0.99 % +- 1.33
+%) before the ensembles above were run for every timing. The earlier rule does not pass the
+symmetric timing; the check's passes it and the advanced one (above). The earlier rule's records
+stay in the member files (their settings name it; the check does not use them), as do its variants
+(lift change over the pairs): cap 1 u_ref c, advanced -1.02 % +- 1.14 % (69 pairs; -2.37 % +- 0.83 %
+over 174 unmanaged runs of an earlier session), symmetric +0.89 % +- 0.66 % (60 pairs); cap 0.25,
+advanced +2.19 % +- 1.30 %; cap 1 with near 0.5 / 1.5 chords, advanced -3.18 % +- 1.23 % / +4.25 %
++- 1.43 %; cap 0.5 with limit 600, hard 1200, advanced +0.34 % +- 1.47 % (60 pairs each). One pair's
+change scatters with an SD of about 11 %, and a pair's managed and unmanaged means hardly correlate
+(merging starts within the first cycle), so pairing does not shrink the error much.
 """
 
 from __future__ import annotations
