@@ -56,11 +56,18 @@ def test_vortex_and_quasi_steady_tiers_agree_on_the_robofly_drag_sign(robofly_ru
 def test_naive_explicit_coupling_fails_in_oil_where_the_prescribed_scheme_does_not():
     """DESIGN 5: the Robofly's oil has ~17 times the wing's mass as added mass. Handing the wing's own
     motion and added-mass impulse over explicitly diverges; the prescribed scheme stays on track (both
-    without the runaway safeguard, which would otherwise keep restarting the naive scheme's sections)."""
+    without the runaway safeguard, which would otherwise keep restarting the naive scheme's sections).
+    The naive scheme loses tracking by step 115 of the 992 of a wingbeat (> 20 deg) and the runaway
+    then raises at a step that depends on the chaotic wake (486 with MuJoCo 3.17, 513 with 4.2), so
+    it is given the whole first wingbeat."""
     kin = rb.rotation_cases()["symmetric"]
     naive = Simulator("robofly", aero=VortexAero(coupling="explicit", shed_limit=0.0), kinematics=kin)
+    naive_worst = 0.0
     with pytest.raises(SimulationDiverged):
-        naive.step(naive.steps_per_wingbeat // 2)
+        for _ in range(naive.steps_per_wingbeat):
+            naive.step()
+            naive_worst = max(naive_worst, float(np.abs(naive.tracking_error).max()))
+    assert np.degrees(naive_worst) > 20.0
     ours = Simulator("robofly", aero=VortexAero(shed_limit=0.0), kinematics=kin)
     worst = 0.0
     for _ in range(ours.steps_per_wingbeat // 2):
@@ -275,13 +282,15 @@ def test_free_flight_hover_with_the_vortex_tier_two_seconds():
 def test_a_runaway_section_restarts_and_is_reported():
     """Delayed rotation far past reversal (advance -0.12) sheds strongly at the edges. Before the
     nascent-vortex cone and the wall-limited cores it drove a free vortex onto an edge (16 restarts in
-    three wingbeats at the default limit); now a tight limit (1 u_ref c per step) is needed to make the
-    safeguard act: it restarts those sections, the flight goes on and says so."""
+    three wingbeats at the default limit); now a tight limit is needed to make the safeguard act: it
+    restarts those sections, the flight goes on and says so. At 1 u_ref c per step whether a section
+    runs away in 1.3 wingbeats depends on float-level differences in the chaotic wake (it did with
+    earlier libraries, not with MuJoCo 3.17 or 4.2 here); at 0.5, 260 restarts with both."""
     from fmav_mujoco.kinematics import Harmonic
 
     kin = Harmonic(frequency=0.168, stroke_amplitude_deg=160, pitch_amplitude_deg=50, pitch_sharpness=3,
                    pitch_advance=-0.12)
-    aero = VortexAero(shed_limit=1.0)
+    aero = VortexAero(shed_limit=0.5)
     sim = Simulator("robofly", aero=aero, kinematics=kin)
     sim.step(int(1.3 * sim.steps_per_wingbeat))
     assert aero.restarts.sum() > 0
