@@ -284,8 +284,8 @@ def test_a_runaway_section_restarts_and_is_reported():
     nascent-vortex cone and the wall-limited cores it drove a free vortex onto an edge (16 restarts in
     three wingbeats at the default limit); now a tight limit is needed to make the safeguard act: it
     restarts those sections, the flight goes on and says so. At 1 u_ref c per step whether a section
-    runs away in 1.3 wingbeats depends on float-level differences in the chaotic wake (it did with
-    earlier libraries, not with MuJoCo 3.17 or 4.2 here); at 0.5, 260 restarts with both."""
+    runs away in 1.3 wingbeats depends on float-level differences in the chaotic wake (the test was
+    written at that limit; here none does with MuJoCo 3.17 or 4.2); at 0.5, 260 restarts with both."""
     from fmav_mujoco.kinematics import Harmonic
 
     kin = Harmonic(frequency=0.168, stroke_amplitude_deg=160, pitch_amplitude_deg=50, pitch_sharpness=3,
