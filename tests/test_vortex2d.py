@@ -117,8 +117,8 @@ def test_wake_management_at_45_deg_over_100_chords():
     assert r.passed, r
 
 
-DELAYED_ENSEMBLE = ("undecided: 194 pairs, lift -3.7 % +- 2.3 %, drag +0.2 % +- 0.6 % (1 SE); a run's mean C_L "
-                    "(about 0.3) scatters by 23-25 %, so the 3 % bar needs several hundred pairs (one decisive "
+DELAYED_ENSEMBLE = ("undecided: 328 pairs, lift -3.8 % +- 1.8 %, drag +0.4 % +- 0.5 % (1 SE); a run's mean C_L "
+                    "(about 0.3) scatters by 24-25 %, so the 3 % bar needs several hundred pairs (one decisive "
                     "look at 480)")
 
 
