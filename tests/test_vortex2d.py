@@ -117,7 +117,7 @@ def test_wake_management_at_45_deg_over_100_chords():
     assert r.passed, r
 
 
-DELAYED_ENSEMBLE = ("undecided: 328 pairs, lift -3.8 % +- 1.8 %, drag +0.4 % +- 0.5 % (1 SE); a run's mean C_L "
+DELAYED_ENSEMBLE = ("undecided: 456 pairs, lift -5.1 % +- 1.5 %, drag +0.7 % +- 0.4 % (1 SE); a run's mean C_L "
                     "(about 0.3) scatters by 24-25 %, so the 3 % bar needs several hundred pairs (one decisive "
                     "look at 480)")
 

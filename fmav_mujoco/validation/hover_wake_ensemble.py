@@ -62,17 +62,17 @@ over 2-10, :func:`age_trend`):
   interval at the last look; allowing for the earlier looks as well (a constant boundary over the
   four looks that holds 2.5 % a side, Pocock's, q = 2.39 by simulating them) its lower end would
   be -3.08 %, on the bar.
-- delayed: 328 pairs; mean C_L managed 0.2653, unmanaged 0.2757; lift -3.8 % +- 1.8 % (95 % -7.3 ..
-  -0.3 %; batch +-1.8 %), drag +0.4 % +- 0.5 %: undecided; growth -0.1 % +- 3.5 %. A run's mean C_L
+- delayed: 456 pairs; mean C_L managed 0.2644, unmanaged 0.2785; lift -5.1 % +- 1.5 % (95 % -8.1 ..
+  -2.1 %; batch +-1.5 %), drag +0.7 % +- 0.4 %: undecided; growth +0.6 % +- 2.9 %. A run's mean C_L
   (about 0.3) scatters by 24-25 % (drag 5 %) and the runs of a pair hardly correlate (a pair's
   difference scatters by about 33 % of the mean), so the 3 % lift bar needs several hundred pairs
   (1-2.5 min of one core, by machine, for each unmanaged run of this timing). The unmanaged runs do
   not depend on the merge. Stopping rule, set at 84 pairs (-5.7 % +- 3.3 %, about 476 pairs to
   decide then) before any further run: the one decisive look is at 480 complete pairs (chosen from
   that estimate, so a sample-size re-estimation), whatever it shows; the runs stop between sessions
-  at clock times that are not looks (84, 194 and 328 pairs were such stops). At 480 pairs the error
-  will be about 1.5 %, so a pass needs a change within about +-0.1 % and a fail one beyond about
-  -5.9 %: with the change near -3.8 % the likely outcome there is "undecided".
+  at clock times that are not looks (84, 194, 328 and 456 pairs were such stops). At 480 pairs the
+  error will be about 1.5 %, so a pass needs a change within about +-0.1 % and a fail one beyond
+  about -5.9 %: with the change near -5 % the outcome there is "undecided" or "fail", not "pass".
 
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
