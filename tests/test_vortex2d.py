@@ -117,9 +117,9 @@ def test_wake_management_at_45_deg_over_100_chords():
     assert r.passed, r
 
 
-DELAYED_ENSEMBLE = ("undecided: 456 pairs, lift -5.1 % +- 1.5 %, drag +0.7 % +- 0.4 % (1 SE); a run's mean C_L "
-                    "(about 0.3) scatters by 24-25 %, so the 3 % bar needs several hundred pairs (one decisive "
-                    "look at 480)")
+DELAYED_ENSEMBLE = ("undecided at the decisive look (480 pairs, set beforehand): lift -4.94 % +- 1.48 % (95 % "
+                    "-7.84 .. -2.03 %), drag +0.73 % +- 0.39 % (1 SE); merging lowers the small delayed lift "
+                    "(C_L 0.28) by 2-8 %, so the bar as written is not met")
 
 
 @pytest.mark.parametrize("timing", ["advanced"])

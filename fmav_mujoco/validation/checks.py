@@ -532,14 +532,16 @@ def section_hover_wake_ensemble(timing: str) -> CheckResult:
     decided over the ensemble of rotation phases shipped with the package
     (``validation/ensemble_data``, :mod:`.hover_wake_ensemble`): passes when the 95 % interval of the
     change of the ensemble mean lies inside +-3 % for lift and drag. Measured: the far end of the
-    wider of the two intervals. Reads the members stored under this model and machine's fingerprint
+    wider of the two intervals. Where a stopping rule fixed the look (``hwe.DECISIVE_K``), only the
+    members of that look enter. Reads the members stored under this model and machine's fingerprint
     (other machines' floating point gives other members, which the check does not mix in); runs only
     the fingerprint's two short probes."""
     from . import hover_wake_ensemble as hwe
 
     model = hwe.model_fingerprint(timing)
     members, other = hwe.stored_members(hwe.DATA_DIR, timing, HOVER_WAKE_CYCLES, 150, model=model, data_dirs=())
-    s = hwe.summarise(list(members.values()))
+    last = hwe.DECISIVE_K.get(timing)
+    s = hwe.summarise([rec for k, rec in members.items() if last is None or k < last])
     reach = s.reach()
     unused = f"{other} members of another fingerprint or merge setting not used"
     if s.pairs < 2:
