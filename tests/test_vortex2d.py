@@ -155,6 +155,32 @@ def test_wake_management_over_20_hover_cycles_by_the_shipped_ensemble(timing):
     assert r.passed, r
 
 
+def test_the_delayed_ensemble_check_keeps_to_its_decisive_look():
+    """The stopping rule fixed the delayed timing's one look at 480 complete pairs: members run after
+    it (fresh pairs for the mean-force reading) must not enter the lift-and-drag verdict."""
+    from fmav_mujoco.validation import hover_wake_ensemble as hwe
+
+    r = checks.section_hover_wake_ensemble("delayed")
+    if r.data["summary"].pairs < 2:
+        pytest.skip("no shipped ensemble member under this machine's model fingerprint: " + r.detail)
+    members, _ = hwe.stored_members(hwe.DATA_DIR, "delayed", 20, 150, data_dirs=())
+    assert r.data["summary"].pairs == hwe.DECISIVE_K["delayed"] == 480
+    assert len(hwe.complete_members(list(members.values()))) >= 480
+
+
+@pytest.mark.parametrize("timing", ["advanced", "symmetric", "delayed"])
+def test_wake_management_over_20_hover_cycles_on_the_mean_force(timing):
+    """The 20-cycle hover bar read on the mean force vector in the stroke frame (drag, lift): the 95 %
+    ellipse of its change inside |delta| < 3 % (tests/test_mean_force_change.py checks the ellipse).
+    Delayed: declared at its decisive look, decided on the fresh pairs k >= 480 alone; advanced
+    (395 pairs: 0.30 .. 1.60 %) and symmetric (85: 0 .. 2.02 %) were read after their pairs were
+    seen, and pass the stricter lift-and-drag bar as well."""
+    r = checks.section_hover_wake_mean_force(timing)
+    if r.data["force_change"] is None:
+        pytest.skip(r.detail)
+    assert r.passed, r
+
+
 @pytest.mark.parametrize("merge, name", [
     (Amalgamation(gamma_max=0.0), "gamma_max"),
     (Amalgamation(gamma_max=float("nan")), "gamma_max"),

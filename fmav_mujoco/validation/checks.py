@@ -562,6 +562,45 @@ def section_hover_wake_ensemble(timing: str) -> CheckResult:
                    summary=s)
 
 
+def section_hover_wake_mean_force(timing: str) -> CheckResult:
+    """The 20-cycle hover bar read on the mean force vector (:mod:`.mean_force_change`): the 95 %
+    confidence ellipse of delta = (F_managed - F_unmanaged) / |F_unmanaged|, F = (mean drag, mean
+    lift) in the stroke frame, inside |delta| < 3 %. Where a stopping rule fixed the look of the
+    lift-and-drag bar (``hwe.DECISIVE_K``), this reading was declared after it and is decided on the
+    fresh pairs alone (k from there on); elsewhere it is over all the shipped complete pairs (read
+    after those pairs were seen, so a reading, not a decision). Measured: the largest |delta| on the
+    ellipse. Shipped members of this machine kind's fingerprint only, as the ensemble check."""
+    from . import hover_wake_ensemble as hwe
+    from .mean_force_change import force_change
+
+    model = hwe.model_fingerprint(timing)
+    members, _ = hwe.stored_members(hwe.DATA_DIR, timing, HOVER_WAKE_CYCLES, 150, model=model, data_dirs=())
+    first = hwe.DECISIVE_K.get(timing, 0)
+    done = hwe.complete_members([rec for k, rec in members.items() if k >= first])  # diverged ones are out
+    scope = f"fresh pairs k >= {first}" if first else "all shipped pairs"
+    if len(done) < 3:
+        fc = None
+        detail = (f"nothing to judge: {len(done)} complete pairs ({scope}) under fingerprint {model}; run fmav "
+                  f"validate hover-wake-ensemble --timing {timing}")
+        farthest, verdict = math.inf, "undecided"
+    else:
+        arm = {a: np.array([[r[a][2], r[a][0]] for r in done]) for a in ("managed", "unmanaged")}
+        fc = force_change(arm["managed"][:, 0], arm["managed"][:, 1], arm["unmanaged"][:, 0], arm["unmanaged"][:, 1],
+                          hwe.BAR)
+        sd = np.sqrt(np.diag(fc.covariance))
+        detail = (f"{fc.pairs} complete pairs ({scope}, k {done[0]['k']}-{done[-1]['k']}) under fingerprint {model}; "
+                  f"mean (drag, lift) managed ({fc.mean_managed[0]:.4f}, {fc.mean_managed[1]:.4f}), unmanaged "
+                  f"({fc.mean_unmanaged[0]:.4f}, {fc.mean_unmanaged[1]:.4f}); delta drag {100 * fc.delta[0]:+.2f} % "
+                  f"+- {100 * sd[0]:.2f} %, lift {100 * fc.delta[1]:+.2f} % +- {100 * sd[1]:.2f} % of |F| (1 SE); "
+                  f"|delta| {100 * fc.norm:.2f} %, 95 % ellipse {100 * fc.nearest:.2f} .. {100 * fc.farthest:.2f} %; "
+                  f"verdict {fc.verdict}")
+        farthest, verdict = fc.farthest, fc.verdict
+    return _result(f"section.hover_wake_mean_force_{timing}", f"2-D hover, {timing} rotation, 20 cycles, ensemble: "
+                   "largest |mean-force change| on its 95 % ellipse", farthest, 0.0, hwe.BAR, "-", verdict == "pass",
+                   "issue 3 acceptance, read on the mean force vector", "ellipse inside |delta| < tol",
+                   detail=detail, force_change=fc)
+
+
 def hover_wake_ensemble(timing: str, n_pairs: int, cycles: int = HOVER_WAKE_CYCLES, steps_per_cycle: int = 150,
                         progress: Callable[[str], None] | None = None) -> dict:
     """Managed against unmanaged 2-D hover wake (the setup of :func:`section_hover_wake_management`) as
@@ -1303,6 +1342,8 @@ for _t in ref.WANG_HOVER_PHASES:
     register(f"section.hover_wake_management_{_t}", "section", partial(section_hover_wake_management, _t), quick=False)
 for _t in ref.WANG_HOVER_PHASES:
     register(f"section.hover_wake_ensemble_{_t}", "section", partial(section_hover_wake_ensemble, _t))
+for _t in ref.WANG_HOVER_PHASES:
+    register(f"section.hover_wake_mean_force_{_t}", "section", partial(section_hover_wake_mean_force, _t))
 register("section.time_step_convergence_45deg", "section", section_time_step_convergence_45, quick=False)
 for _a in QS_FIT_ANGLES:
     register(f"quasi_steady.dickinson_fit_{_a:g}deg", "quasi_steady", partial(qs_dickinson_fit, _a))

@@ -85,7 +85,8 @@ about 0, so it is in the stroke frame that the mean force carries the drag), and
 
     delta = (F_managed - F_unmanaged) / |F_unmanaged|
 
-of the ensemble means (:func:`force_change`). "pass" if the 95 % confidence ellipse of delta (delta
+of the ensemble means (:mod:`.mean_force_change`, check
+``section.hover_wake_mean_force_<timing>``). "pass" if the 95 % confidence ellipse of delta (delta
 method over the pairs' four means, Hotelling's T^2 quantile at 2 and pairs - 2 degrees of freedom)
 lies inside the disc |delta| < 3 %, "fail" if it lies wholly outside, else "undecided". The delayed
 timing is decided this way on the fresh pairs alone (complete, k >= 480 under the check's merge and

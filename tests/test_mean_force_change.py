@@ -1,0 +1,111 @@
+"""The mean-force reading of the hover wake bar: the 95 % ellipse of the change vector against
+closed forms (Hotelling's quantile, the norm range of a circle and of a segment) and against its
+coverage over seeded synthetic ensembles."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fmav_mujoco.validation.mean_force_change import ellipse_norm_range, force_change, hotelling_radius95
+
+
+@pytest.mark.parametrize("n", [3, 5, 12, 100])
+def test_hotelling_radius_against_the_closed_form_f_quantile(n):
+    # F(2, v) has cdf 1 - (1 + 2 x / v)^(-v / 2), so its p-quantile is (v / 2) ((1 - p)^(-2 / v) - 1)
+    v = n - 2
+    f95 = 0.5 * v * (0.05 ** (-2.0 / v) - 1.0)
+    assert hotelling_radius95(n) == pytest.approx(math.sqrt(2.0 * (n - 1) / v * f95), rel=1e-10)
+
+
+def test_hotelling_radius_tends_to_the_chi_square_quantile():
+    # chi^2 with 2 degrees of freedom: 95 % quantile -2 ln 0.05 = 5.9915
+    assert hotelling_radius95(10**7) == pytest.approx(math.sqrt(-2.0 * math.log(0.05)), rel=1e-5)
+    assert math.isnan(hotelling_radius95(2))
+
+
+@pytest.mark.parametrize("center", [(0.01, 0.0), (0.003, -0.004), (0.0, 0.0), (-0.02, 0.02)])
+def test_norm_range_of_a_circle(center):
+    s, r = 0.002, 2.5  # a circle of radius r s about the centre
+    c = np.array(center)
+    nearest, farthest = ellipse_norm_range(c, s**2 * np.eye(2), r)
+    d = float(np.hypot(*c))
+    assert farthest == pytest.approx(d + r * s, rel=1e-6)
+    assert nearest == pytest.approx(max(0.0, d - r * s), abs=1e-9)
+
+
+def test_norm_range_of_a_segment_along_and_across_the_centre():
+    c, s, r = np.array([0.02, 0.0]), 0.003, 2.0
+    along = ellipse_norm_range(c, np.diag([s**2, 0.0]), r)  # degenerate: the segment c +- r s e_x
+    assert along == pytest.approx((0.02 - r * s, 0.02 + r * s), rel=1e-6)
+    across = ellipse_norm_range(c, np.diag([0.0, s**2]), r)
+    assert across == pytest.approx((0.02, math.hypot(0.02, r * s)), rel=1e-6)
+
+
+def test_norm_range_rejects_bad_input():
+    with pytest.raises(ValueError, match="symmetric"):
+        ellipse_norm_range(np.zeros(2), np.array([[1.0, 0.5], [0.0, 1.0]]), 1.0)
+    with pytest.raises(ValueError, match="semi-definite"):
+        ellipse_norm_range(np.zeros(2), np.diag([1.0, -1.0]), 1.0)
+    with pytest.raises(ValueError, match="finite"):
+        ellipse_norm_range(np.array([math.nan, 0.0]), np.eye(2), 1.0)
+    with pytest.raises(ValueError, match="radius"):
+        ellipse_norm_range(np.zeros(2), np.eye(2), -1.0)
+
+
+def _synthetic(rng, n, delta_true, f_u=(1.95, 0.28), sd=(0.1, 0.07), corr=0.3):
+    """n pairs whose arms have means f_u and f_u + delta_true |f_u| (drag, lift): each run's drag and
+    lift independent normals of SD ``sd``, the pair's two runs correlated by ``corr``."""
+    f_u = np.array(f_u)
+    f_m = f_u + np.array(delta_true) * np.hypot(*f_u)
+    cov1 = np.diag(np.square(sd))
+    cov = np.block([[cov1, corr * cov1], [corr * cov1, cov1]])
+    x = rng.multivariate_normal(np.concatenate([f_m, f_u]), cov, size=n)
+    return x[:, 0], x[:, 1], x[:, 2], x[:, 3]
+
+
+def test_the_95_percent_ellipse_covers_the_true_change_95_percent_of_the_time():
+    rng = np.random.default_rng(20261224)
+    delta_true = np.array([0.007, -0.007])
+    reps, n, hits = 2000, 40, 0
+    for _ in range(reps):
+        fc = force_change(*_synthetic(rng, n, delta_true))
+        e = delta_true - np.array(fc.delta)
+        hits += e @ np.linalg.solve(fc.covariance, e) <= fc.radius**2
+    # binomial SD of the fraction: 0.5 %; the delta method's error is far smaller here
+    assert 0.93 <= hits / reps <= 0.97, hits / reps
+
+
+def test_verdicts_against_the_bar():
+    rng = np.random.default_rng(7)
+    # a lift change of -5 % of a small lift is -0.7 % of the force: inside the disc
+    inside = force_change(*_synthetic(rng, 400, [0.0, -0.05 * 0.28 / math.hypot(1.95, 0.28)]))
+    assert inside.verdict == "pass" and inside.farthest < 0.03
+    outside = force_change(*_synthetic(rng, 400, [0.06, 0.0]))
+    assert outside.verdict == "fail" and outside.nearest > 0.03
+    few = force_change(*_synthetic(rng, 10, [0.02, 0.0]))
+    assert few.verdict == "undecided" and few.nearest < 0.03 < few.farthest
+    two = force_change(*_synthetic(rng, 2, [0.0, 0.0]))
+    assert two.verdict == "undecided" and math.isinf(two.farthest)
+
+
+def test_point_estimate_is_the_change_of_the_means():
+    dm, lm, du, lu = np.array([2.0, 2.2]), np.array([0.3, 0.2]), np.array([2.0, 2.0]), np.array([0.25, 0.35])
+    fc = force_change(dm, lm, du, lu)
+    size = math.hypot(2.0, 0.3)
+    assert fc.delta == pytest.approx((0.1 / size, -0.05 / size))
+    assert fc.norm == pytest.approx(math.hypot(0.1, 0.05) / size)
+
+
+@pytest.mark.parametrize("arrays, match", [
+    (([1.0, 2.0], [0.1, 0.2], [1.0], [0.1]), "equal length"),
+    (([1.0, math.nan, 1.0], [0.1] * 3, [1.0] * 3, [0.1] * 3), "finite"),
+    (([1.0] * 3, [0.1] * 3, [0.0] * 3, [0.0] * 3), "zero"),
+    (([], [], [], []), "no complete pair"),
+])
+def test_force_change_rejects_bad_input(arrays, match):
+    with pytest.raises(ValueError, match=match):
+        force_change(*[np.array(a) for a in arrays])
+    if match == "equal length":
+        with pytest.raises(ValueError, match="bar"):
+            force_change(*[np.ones(3)] * 4, bar=0.0)
