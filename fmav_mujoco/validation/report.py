@@ -76,7 +76,7 @@ def _figures(out: Path, quick: bool, say) -> list[tuple[str, Path]]:
     figs: list[tuple[str, Path]] = []
     say("figures: beam ...")
     figs.append(("Lumped beam: frequency errors vs lumps (fmav validate beam)", write_beam_validation(out)))
-    section = ("wagner", "delayed_stall", "added_mass", "rotation", "kelvin")
+    section = ("wagner", "delayed_stall", "added_mass", "rotation", "kelvin", "hover_mean_force")
     if not quick:
         section += ("delayed_stall_resolved", "convergence", "wake_management", "hover")
     titles = {"wagner": "Impulsive start at 5 deg against Wagner / R.T. Jones",
@@ -89,7 +89,9 @@ def _figures(out: Path, quick: bool, say) -> list[tuple[str, Path]]:
               "kelvin": "Kelvin's theorem: total circulation of plate and wake at every step",
               "added_mass": "Plate accelerated normal to itself: added mass",
               "rotation": "Slow pitch during translation: rotational circulation",
-              "hover": "2-D hover stress test (Wang, Birch & Dickinson 2004 kinematics)"}
+              "hover": "2-D hover stress test (Wang, Birch & Dickinson 2004 kinematics)",
+              "hover_mean_force": "2-D hover, 20 cycles: change of the mean force by wake merging, 95 % ellipses "
+                                  "of the shipped ensembles"}
     for name in section:
         say(f"figures: section {name} ...")
         figs.append((titles[name] + " (fmav validate section)", CASES[name](out, lambda s: None)))
