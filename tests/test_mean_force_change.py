@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from fmav_mujoco.validation.mean_force_change import ellipse_norm_range, force_change, hotelling_radius95
+from fmav_mujoco.validation.mean_force_change import (ellipse_boundary, ellipse_norm_range, force_change,
+                                                        hotelling_radius95)
 
 
 @pytest.mark.parametrize("n", [3, 5, 12, 100])
@@ -21,10 +22,10 @@ def test_hotelling_radius_against_the_closed_form_f_quantile(n):
 def test_hotelling_radius_tends_to_the_chi_square_quantile():
     # chi^2 with 2 degrees of freedom: 95 % quantile -2 ln 0.05 = 5.9915
     assert hotelling_radius95(10**7) == pytest.approx(math.sqrt(-2.0 * math.log(0.05)), rel=1e-5)
-    assert math.isnan(hotelling_radius95(2))
+    assert math.isinf(hotelling_radius95(2))
 
 
-@pytest.mark.parametrize("center", [(0.01, 0.0), (0.003, -0.004), (0.0, 0.0), (-0.02, 0.02)])
+@pytest.mark.parametrize("center", [(0.01, 0.0), (0.002, -0.003), (0.0, 0.0), (-0.02, 0.02)])
 def test_norm_range_of_a_circle(center):
     s, r = 0.002, 2.5  # a circle of radius r s about the centre
     c = np.array(center)
@@ -40,6 +41,37 @@ def test_norm_range_of_a_segment_along_and_across_the_centre():
     assert along == pytest.approx((0.02 - r * s, 0.02 + r * s), rel=1e-6)
     across = ellipse_norm_range(c, np.diag([0.0, s**2]), r)
     assert across == pytest.approx((0.02, math.hypot(0.02, r * s)), rel=1e-6)
+
+
+def test_norm_range_of_a_point_and_of_a_flat_ellipse_through_the_origin():
+    c = np.array([0.006, -0.008])
+    assert ellipse_norm_range(c, np.diag([1e-6, 4e-6]), 0.0) == pytest.approx((0.01, 0.01), rel=1e-9)
+    e = c / 0.01  # a segment along c, of half-length 0.02: through the origin
+    near, far = ellipse_norm_range(c, 1e-4 * np.outer(e, e), 2.0)
+    assert near == 0.0 and far == pytest.approx(0.03, rel=1e-9)
+    near, far = ellipse_norm_range(c, 1e-4 * np.outer(e, e), 0.5)  # half-length 0.005: short of it
+    assert near == pytest.approx(0.005, rel=1e-9) and far == pytest.approx(0.015, rel=1e-9)
+
+
+@pytest.mark.parametrize("center", [(0.01, 0.004), (0.0005, -0.0002), (-0.03, 0.01)])
+def test_norm_range_of_a_tilted_ellipse_against_a_dense_scan(center):
+    cov = np.array([[4e-6, 3e-6], [3e-6, 9e-6]])
+    r = 2.45
+    c = np.array(center)
+    # independent reference: the norms over a dense polar grid of the interior (radial and angular)
+    chol = np.linalg.cholesky(cov)
+    phi = np.linspace(0.0, 2.0 * math.pi, 20001)
+    rho = np.linspace(0.0, 1.0, 401)
+    pts = c[:, None, None] + np.einsum("ij,jab->iab", r * chol, np.stack([np.outer(np.cos(phi), rho),
+                                                                           np.outer(np.sin(phi), rho)]))
+    norms = np.hypot(pts[0], pts[1])
+    near, far = ellipse_norm_range(c, cov, r)
+    inside = c @ np.linalg.solve(cov, c) <= r**2
+    assert far == pytest.approx(norms.max(), rel=1e-6)
+    assert near == (0.0 if inside else pytest.approx(norms.min(), rel=1e-4, abs=1e-7))
+    b = ellipse_boundary(c, cov, r)
+    q = np.einsum("ia,ij,ja->a", b - c[:, None], np.linalg.inv(cov), b - c[:, None])
+    assert np.allclose(q, r**2, rtol=1e-9)
 
 
 def test_norm_range_rejects_bad_input():
@@ -64,10 +96,13 @@ def _synthetic(rng, n, delta_true, f_u=(1.95, 0.28), sd=(0.1, 0.07), corr=0.3):
     return x[:, 0], x[:, 1], x[:, 2], x[:, 3]
 
 
-def test_the_95_percent_ellipse_covers_the_true_change_95_percent_of_the_time():
-    rng = np.random.default_rng(20261224)
+@pytest.mark.parametrize("n", [8, 40])
+def test_the_95_percent_ellipse_covers_the_true_change_95_percent_of_the_time(n):
+    """Coverage of the true change over seeded synthetic ensembles; at 8 pairs a chi-square radius
+    (no Hotelling correction) would cover about 84 %, a 1-D radius of 1.96 fewer still."""
+    rng = np.random.default_rng(20261224 + n)
     delta_true = np.array([0.007, -0.007])
-    reps, n, hits = 2000, 40, 0
+    reps, hits = 2000, 0
     for _ in range(reps):
         fc = force_change(*_synthetic(rng, n, delta_true))
         e = delta_true - np.array(fc.delta)
@@ -85,8 +120,29 @@ def test_verdicts_against_the_bar():
     assert outside.verdict == "fail" and outside.nearest > 0.03
     few = force_change(*_synthetic(rng, 10, [0.02, 0.0]))
     assert few.verdict == "undecided" and few.nearest < 0.03 < few.farthest
+    straddle = force_change(*_synthetic(rng, 400, [0.029, 0.0], sd=(0.05, 0.02)))  # the ellipse holds |d| = 3 %
+    assert straddle.verdict == "undecided" and straddle.nearest < 0.03 < straddle.farthest < 0.04
     two = force_change(*_synthetic(rng, 2, [0.0, 0.0]))
     assert two.verdict == "undecided" and math.isinf(two.farthest)
+
+
+def test_covariance_against_a_finite_difference_delta_method():
+    """A large change (30 % of drag, -20 % of lift), where the Jacobian's second term matters: the
+    covariance against J S J^T / n with J by central differences of delta over the four means."""
+    rng = np.random.default_rng(3)
+    arms = _synthetic(rng, 50, [0.3, -0.2], sd=(0.2, 0.1), corr=0.5)
+    fc = force_change(*arms)
+    x = np.column_stack(arms)
+    mean = x.mean(axis=0)
+
+    def delta(m):
+        return (m[:2] - m[2:]) / math.hypot(*m[2:])
+
+    h = 1e-6
+    jac = np.column_stack([(delta(mean + h * e) - delta(mean - h * e)) / (2 * h) for e in np.eye(4)])
+    expected = jac @ np.cov(x.T) @ jac.T / len(x)
+    assert np.allclose(fc.covariance, expected, rtol=1e-6, atol=0.0)
+    assert fc.delta == pytest.approx(tuple(delta(mean)), rel=1e-12)
 
 
 def test_point_estimate_is_the_change_of_the_means():
@@ -106,6 +162,14 @@ def test_point_estimate_is_the_change_of_the_means():
 def test_force_change_rejects_bad_input(arrays, match):
     with pytest.raises(ValueError, match=match):
         force_change(*[np.array(a) for a in arrays])
-    if match == "equal length":
-        with pytest.raises(ValueError, match="bar"):
-            force_change(*[np.ones(3)] * 4, bar=0.0)
+
+
+@pytest.mark.parametrize("bar", [0.0, -0.03, math.inf, math.nan])
+def test_force_change_rejects_a_bad_bar(bar):
+    with pytest.raises(ValueError, match="bar"):
+        force_change(*[np.ones(3)] * 4, bar=bar)
+
+
+def test_force_change_rejects_arrays_that_are_not_one_value_per_pair():
+    with pytest.raises(ValueError, match="1-D"):
+        force_change(*[np.ones((2, 3))] * 4)

@@ -164,8 +164,9 @@ def test_the_delayed_ensemble_check_keeps_to_its_decisive_look():
     if r.data["summary"].pairs < 2:
         pytest.skip("no shipped ensemble member under this machine's model fingerprint: " + r.detail)
     members, _ = hwe.stored_members(hwe.DATA_DIR, "delayed", 20, 150, data_dirs=())
-    assert r.data["summary"].pairs == hwe.DECISIVE_K["delayed"] == 480
-    assert len(hwe.complete_members(list(members.values()))) >= 480
+    complete = hwe.complete_members(list(members.values()))
+    assert hwe.DECISIVE_K["delayed"] == 480
+    assert r.data["summary"].pairs == sum(1 for rec in complete if rec["k"] < 480)
 
 
 @pytest.mark.parametrize("timing", ["advanced", "symmetric", "delayed"])

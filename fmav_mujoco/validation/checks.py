@@ -567,28 +567,31 @@ def section_hover_wake_mean_force(timing: str) -> CheckResult:
     confidence ellipse of delta = (F_managed - F_unmanaged) / |F_unmanaged|, F = (mean drag, mean
     lift) in the stroke frame, inside |delta| < 3 %. Where a stopping rule fixed the look of the
     lift-and-drag bar (``hwe.DECISIVE_K``), this reading was declared after it and is decided on the
-    fresh pairs alone (k from there on); elsewhere it is over all the shipped complete pairs (read
+    fresh pairs alone (``hwe.MEAN_FORCE_K``); elsewhere it is over all the shipped complete pairs (read
     after those pairs were seen, so a reading, not a decision). Measured: the largest |delta| on the
     ellipse. Shipped members of this machine kind's fingerprint only, as the ensemble check."""
     from . import hover_wake_ensemble as hwe
     from .mean_force_change import force_change
 
     model = hwe.model_fingerprint(timing)
-    members, _ = hwe.stored_members(hwe.DATA_DIR, timing, HOVER_WAKE_CYCLES, 150, model=model, data_dirs=())
-    first = hwe.DECISIVE_K.get(timing, 0)
-    done = hwe.complete_members([rec for k, rec in members.items() if k >= first])  # diverged ones are out
-    scope = f"fresh pairs k >= {first}" if first else "all shipped pairs"
+    members, other = hwe.stored_members(hwe.DATA_DIR, timing, HOVER_WAKE_CYCLES, 150, model=model, data_dirs=())
+    first, end = hwe.MEAN_FORCE_K.get(timing, (0, None))
+    unused = f"{other} members of another fingerprint or merge setting not used"
+    done = hwe.complete_members([rec for k, rec in members.items()  # diverged ones are out
+                                 if k >= first and (end is None or k < end)])
+    scope = (f"fresh pairs k >= {first}" + ("" if end is None else f", below {end}")) if first else "all shipped pairs"
     if len(done) < 3:
         fc = None
-        detail = (f"nothing to judge: {len(done)} complete pairs ({scope}) under fingerprint {model}; run fmav "
-                  f"validate hover-wake-ensemble --timing {timing}")
+        detail = (f"nothing to judge: {len(done)} complete pairs ({scope}) under fingerprint {model} ({unused}); "
+                  f"run fmav validate hover-wake-ensemble --timing {timing}")
         farthest, verdict = math.inf, "undecided"
     else:
         arm = {a: np.array([[r[a][2], r[a][0]] for r in done]) for a in ("managed", "unmanaged")}
         fc = force_change(arm["managed"][:, 0], arm["managed"][:, 1], arm["unmanaged"][:, 0], arm["unmanaged"][:, 1],
                           hwe.BAR)
         sd = np.sqrt(np.diag(fc.covariance))
-        detail = (f"{fc.pairs} complete pairs ({scope}, k {done[0]['k']}-{done[-1]['k']}) under fingerprint {model}; "
+        detail = (f"{fc.pairs} complete pairs ({scope}, k {done[0]['k']}-{done[-1]['k']}) under fingerprint {model} "
+                  f"({unused}); "
                   f"mean (drag, lift) managed ({fc.mean_managed[0]:.4f}, {fc.mean_managed[1]:.4f}), unmanaged "
                   f"({fc.mean_unmanaged[0]:.4f}, {fc.mean_unmanaged[1]:.4f}); delta drag {100 * fc.delta[0]:+.2f} % "
                   f"+- {100 * sd[0]:.2f} %, lift {100 * fc.delta[1]:+.2f} % +- {100 * sd[1]:.2f} % of |F| (1 SE); "

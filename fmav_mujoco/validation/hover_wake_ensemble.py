@@ -151,6 +151,9 @@ PHASE_STEP = 1e-9
 #: timing -> the members of its decisive look (k below this), where a stopping rule fixed one: the
 #: check of the bar keeps to them; members from this k on are fresh pairs for the mean-force reading
 DECISIVE_K = {"delayed": 480}
+#: timing -> the k range [first, end) of the fresh pairs that decide the mean-force reading, where it
+#: was declared after a look of the lift-and-drag bar (end None until its own look; frozen then)
+MEAN_FORCE_K: dict[str, tuple[int, int | None]] = {"delayed": (480, None)}
 Z95 = 1.959963984540054
 
 

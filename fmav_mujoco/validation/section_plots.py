@@ -222,21 +222,22 @@ def _hover_mean_force(out: Path, say, timings: tuple[str, ...] | None = None) ->
     each timing's change of the ensemble mean (drag, lift), in % of the unmanaged mean force, with its
     95 % ellipse, against the 3 % disc. Reads the shipped ensemble members (no runs)."""
     from . import checks
-    from .hover_wake_ensemble import BAR, DECISIVE_K
+    from .hover_wake_ensemble import BAR, MEAN_FORCE_K
+    from .mean_force_change import ellipse_boundary
 
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
     theta = np.linspace(0.0, 2.0 * math.pi, 361)
     ax.plot(100 * BAR * np.cos(theta), 100 * BAR * np.sin(theta), "r:", lw=1.0, label=f"bar: {100 * BAR:g} % of |F|")
+    reach = BAR
     for name in timings or tuple(ref.WANG_HOVER_PHASES):
         r = checks.section_hover_wake_mean_force(name)
         fc = r.data["force_change"]
         if fc is None:
             say(f"  hover mean force {name}: {r.detail}")
             continue
-        w, v = np.linalg.eigh(fc.covariance)
-        ring = np.array(fc.delta)[:, None] + (v * (fc.radius * np.sqrt(np.clip(w, 0.0, None)))) @ np.vstack(
-            [np.cos(theta), np.sin(theta)])
-        scope = f", k >= {DECISIVE_K[name]}" if name in DECISIVE_K else ""
+        ring = ellipse_boundary(np.array(fc.delta), fc.covariance, fc.radius, theta)
+        reach = max(reach, fc.farthest)
+        scope = f", k >= {MEAN_FORCE_K[name][0]}" if name in MEAN_FORCE_K else ""
         line, = ax.plot(100 * ring[0], 100 * ring[1], lw=1.2,
                         label=f"{name} ({fc.pairs} pairs{scope}): {100 * fc.nearest:.2f}-{100 * fc.farthest:.2f} %, "
                               f"{fc.verdict}")
@@ -245,7 +246,7 @@ def _hover_mean_force(out: Path, say, timings: tuple[str, ...] | None = None) ->
             f"{100 * fc.farthest:.2f} % ({fc.verdict})")
     ax.axhline(0.0, color="0.7", lw=0.6)
     ax.axvline(0.0, color="0.7", lw=0.6)
-    lim = 100 * BAR * 1.25
+    lim = 100 * reach * 1.25
     ax.set(xlim=(-lim, lim), ylim=(-lim, lim), aspect="equal", xlabel="drag change, % of |F unmanaged|",
            ylabel="lift change, % of |F unmanaged|",
            title="2-D hover, 20 cycles: merged against unmanaged wake,\nchange of the mean force (95 % ellipses)")
