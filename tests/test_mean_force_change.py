@@ -173,3 +173,21 @@ def test_force_change_rejects_a_bad_bar(bar):
 def test_force_change_rejects_arrays_that_are_not_one_value_per_pair():
     with pytest.raises(ValueError, match="1-D"):
         force_change(*[np.ones((2, 3))] * 4)
+
+
+def test_batch_means_error_sees_correlated_neighbours():
+    """Independent pairs: the batch-means error agrees with the delta method's; pairs whose blocks of
+    10 share an offset (correlated neighbours): it is far larger, as it should be."""
+    rng = np.random.default_rng(11)
+    n = 400
+    arms = _synthetic(rng, n, [0.005, -0.005])
+    fc = force_change(*arms)
+    se = np.sqrt(np.diag(fc.covariance))
+    # the batch estimate over 40 blocks scatters by about 1 / sqrt(2 * 39) = 11 %
+    assert np.allclose(fc.batch_standard_error, se, rtol=0.35)
+    shift = np.repeat(rng.normal(0.0, 0.15, n // 10), 10)  # the managed drag of each block of 10 moved together
+    correlated = force_change(arms[0] + shift, *arms[1:])
+    assert correlated.batch_standard_error[0] > 1.8 * math.sqrt(correlated.covariance[0, 0])
+    assert math.isnan(force_change(*_synthetic(rng, 15, [0.0, 0.0])).batch_standard_error[0])
+    with pytest.raises(ValueError, match="block"):
+        force_change(*arms, block=0)

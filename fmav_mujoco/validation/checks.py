@@ -588,13 +588,15 @@ def section_hover_wake_mean_force(timing: str) -> CheckResult:
     else:
         arm = {a: np.array([[r[a][2], r[a][0]] for r in done]) for a in ("managed", "unmanaged")}
         fc = force_change(arm["managed"][:, 0], arm["managed"][:, 1], arm["unmanaged"][:, 0], arm["unmanaged"][:, 1],
-                          hwe.BAR)
+                          hwe.BAR, hwe.BATCH)
         sd = np.sqrt(np.diag(fc.covariance))
         detail = (f"{fc.pairs} complete pairs ({scope}, k {done[0]['k']}-{done[-1]['k']}) under fingerprint {model} "
                   f"({unused}); "
                   f"mean (drag, lift) managed ({fc.mean_managed[0]:.4f}, {fc.mean_managed[1]:.4f}), unmanaged "
                   f"({fc.mean_unmanaged[0]:.4f}, {fc.mean_unmanaged[1]:.4f}); delta drag {100 * fc.delta[0]:+.2f} % "
-                  f"+- {100 * sd[0]:.2f} %, lift {100 * fc.delta[1]:+.2f} % +- {100 * sd[1]:.2f} % of |F| (1 SE); "
+                  f"+- {100 * sd[0]:.2f} %, lift {100 * fc.delta[1]:+.2f} % +- {100 * sd[1]:.2f} % of |F| (1 SE; by batch "
+                  f"means over {hwe.BATCH} neighbouring k +- {100 * fc.batch_standard_error[0]:.2f} % and "
+                  f"+- {100 * fc.batch_standard_error[1]:.2f} %); "
                   f"|delta| {100 * fc.norm:.2f} %, 95 % ellipse {100 * fc.nearest:.2f} .. {100 * fc.farthest:.2f} %; "
                   f"verdict {fc.verdict}")
         farthest, verdict = fc.farthest, fc.verdict

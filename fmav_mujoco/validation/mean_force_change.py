@@ -41,7 +41,10 @@ class ForceChange:
     of each arm, stroke frame, on U_max; delta: (drag, lift) change as a fraction of |F_unmanaged|;
     norm: |delta|; covariance: 2 x 2 of delta, (drag, lift) order; radius: square root of the 95 %
     T^2 quantile; nearest, farthest: the smallest and largest |d| over the 95 % ellipse (nearest 0
-    where it holds the origin); verdict: "pass", "fail" or "undecided" against ``bar``.
+    where it holds the origin); verdict: "pass", "fail" or "undecided" against ``bar``;
+    batch_standard_error: the (drag, lift) standard errors of delta by batch means over consecutive
+    blocks of ``block`` pairs (nan below 2 blocks), a check on the independence of neighbouring
+    pairs that the covariance assumes (not used by the verdict).
     """
 
     pairs: int
@@ -55,6 +58,7 @@ class ForceChange:
     farthest: float
     verdict: str
     bar: float
+    batch_standard_error: tuple[float, float] = (math.nan, math.nan)
 
 
 def hotelling_radius95(n: int) -> float:
@@ -131,15 +135,18 @@ def ellipse_norm_range(center: np.ndarray, covariance: np.ndarray, radius: float
 
 
 def force_change(drag_managed: np.ndarray, lift_managed: np.ndarray, drag_unmanaged: np.ndarray,
-                 lift_unmanaged: np.ndarray, bar: float = 0.03) -> ForceChange:
+                 lift_unmanaged: np.ndarray, bar: float = 0.03, block: int = 10) -> ForceChange:
     """The mean-force change of n complete pairs (module docstring): arrays of each pair's mean drag
-    and lift coefficients (stroke frame), aligned by pair. Fewer than 3 pairs give the point estimate
+    and lift coefficients (stroke frame), aligned by pair and in the order of the ensemble's ladder
+    (for the batch means over ``block`` consecutive pairs). Fewer than 3 pairs give the point estimate
     with an infinite ellipse ("undecided").
 
     Raises:
         ValueError: for arrays that are not one-dimensional, of unequal length or not finite, a zero
-            mean unmanaged force, or a bar that is not finite and > 0.
+            mean unmanaged force, a bar that is not finite and > 0, or a block below 1.
     """
+    if not (isinstance(block, (int, np.integer)) and block >= 1):
+        raise ValueError(f"block {block!r} must be an integer >= 1 (pairs)")
     arms = [np.asarray(a, dtype=float) for a in (drag_managed, lift_managed, drag_unmanaged, lift_unmanaged)]
     if any(a.ndim != 1 for a in arms):
         raise ValueError(f"one value per pair: 1-D arrays needed, got shapes {[a.shape for a in arms]}")
@@ -171,4 +178,10 @@ def force_change(drag_managed: np.ndarray, lift_managed: np.ndarray, drag_unmana
     radius = hotelling_radius95(n)
     nearest, farthest = ellipse_norm_range(delta, cov, radius)
     verdict = "pass" if farthest < bar else "fail" if nearest > bar else "undecided"
-    return ForceChange(n, *means, norm, cov, radius, nearest, farthest, verdict, bar)
+    n_b = n // block
+    batch = (math.nan, math.nan)
+    if n_b >= 2:
+        z = (x[:n_b * block] - mean) @ jac.T  # each pair's linearised contribution to delta
+        se = z.reshape(n_b, block, 2).mean(axis=1).std(axis=0, ddof=1) / math.sqrt(n_b)
+        batch = (float(se[0]), float(se[1]))
+    return ForceChange(n, *means, norm, cov, radius, nearest, farthest, verdict, bar, batch)
