@@ -55,8 +55,8 @@ def test_validate_section_writes_its_figures(tmp_path, capsys):
     assert cli.main(["validate", "section", "--out-dir", str(tmp_path)]) == 0
     names = sorted(p.name for p in tmp_path.glob("*.png"))
     assert names == ["section_added_mass.png", "section_convergence.png", "section_delayed_stall.png",
-                     "section_delayed_stall_resolved.png", "section_hover.png", "section_kelvin.png",
-                     "section_rotation.png",
+                     "section_delayed_stall_resolved.png", "section_hover.png", "section_hover_mean_force.png",
+                     "section_kelvin.png", "section_rotation.png",
                      "section_wagner.png", "section_wake_management.png"]
     assert "wagner: max |Phi - Jones|" in capsys.readouterr().out
 
