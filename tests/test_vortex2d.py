@@ -173,7 +173,8 @@ def test_the_delayed_ensemble_check_keeps_to_its_decisive_look():
 def test_wake_management_over_20_hover_cycles_on_the_mean_force(timing):
     """The 20-cycle hover bar read on the mean force vector in the stroke frame (drag, lift): the 95 %
     ellipse of its change inside |delta| < 3 % (tests/test_mean_force_change.py checks the ellipse).
-    Delayed: declared at its decisive look, decided on the fresh pairs k >= 480 alone; advanced
+    Delayed: declared at its decisive look, decided on the fresh pairs k = 480-713 alone at one look
+    (234 pairs: |delta| 1.24 %, ellipse 0.56 .. 2.39 %); advanced
     (395 pairs: 0.30 .. 1.60 %) and symmetric (85: 0 .. 2.02 %) were read after their pairs were
     seen, and pass the stricter lift-and-drag bar as well."""
     r = checks.section_hover_wake_mean_force(timing)

@@ -594,8 +594,8 @@ def section_hover_wake_mean_force(timing: str) -> CheckResult:
                   f"({unused}); "
                   f"mean (drag, lift) managed ({fc.mean_managed[0]:.4f}, {fc.mean_managed[1]:.4f}), unmanaged "
                   f"({fc.mean_unmanaged[0]:.4f}, {fc.mean_unmanaged[1]:.4f}); delta drag {100 * fc.delta[0]:+.2f} % "
-                  f"+- {100 * sd[0]:.2f} %, lift {100 * fc.delta[1]:+.2f} % +- {100 * sd[1]:.2f} % of |F| (1 SE; by batch "
-                  f"means over {hwe.BATCH} neighbouring k +- {100 * fc.batch_standard_error[0]:.2f} % and "
+                  f"+- {100 * sd[0]:.2f} %, lift {100 * fc.delta[1]:+.2f} % +- {100 * sd[1]:.2f} % of |F| (1 SE; "
+                  f"by batch means over {hwe.BATCH} neighbouring k +- {100 * fc.batch_standard_error[0]:.2f} % and "
                   f"+- {100 * fc.batch_standard_error[1]:.2f} %); "
                   f"|delta| {100 * fc.norm:.2f} %, 95 % ellipse {100 * fc.nearest:.2f} .. {100 * fc.farthest:.2f} %; "
                   f"verdict {fc.verdict}")

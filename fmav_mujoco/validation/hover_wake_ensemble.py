@@ -22,7 +22,7 @@ up to 8.6 SE in a cycle's mean lift (symmetric, cycle 3; cycles 6-20 together 3.
 delayed 3-cycle pairs, the second cycle's lift of blocks of 20 neighbouring members differs between
 blocks far beyond their scatter (one-way F(9, 190) = 6.1 in either arm). So an arm over other k
 than the other arm's compares other flows: the earlier design, which let managed runs beyond the
-pairs join the managed arm (they cost a managed run, 4-30 s, against 1-3.5 min for an unmanaged
+pairs join the managed arm (they cost a managed run, 4-30 s, against 0.7-3.5 min for an unmanaged
 one), was biased by about 1 % and passed the advanced timing on it. Such runs may still be made
 (``n_managed``, ``--managed``, for the managed arm's own statistics) but stay out of the change.
 Independent members (phases drawn at random instead of a ladder) would let the arms differ in size
@@ -93,7 +93,13 @@ timing is decided this way on the fresh pairs alone (complete, k >= 480 under th
 this fingerprint) at one look, at the clock stop of 20:00 UTC on 2026-12-24 whatever the number of
 pairs then (about 250 expected). Where the relative changes of lift and drag are both within 3 %,
 |delta| is too, so the advanced and symmetric passes stand under either reading. Which reading the
-issue means is its owner's call.
+issue means is its owner's call. The look (:data:`MEAN_FORCE_K`: 234 complete pairs, k = 480-713,
+none diverged): mean (drag, lift) managed (1.9462, 0.2606), unmanaged (1.9283, 0.2769); delta drag
++0.92 % +- 0.59 %, lift -0.84 % +- 0.33 % of |F| (1 SE; batch means +-0.66 % and +-0.40 %),
+|delta| 1.24 %, 95 % ellipse 0.56 .. 2.39 %: pass (with the covariance scaled up to the batch-means
+errors, 0.45 .. 2.57 %). In its own terms that lift change is -5.9 % of the lift, as at the
+decisive look. Read after their pairs were seen: advanced (395 pairs) 0.30 .. 1.60 %, symmetric
+(85) 0 .. 2.02 %.
 
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
@@ -153,7 +159,7 @@ PHASE_STEP = 1e-9
 DECISIVE_K = {"delayed": 480}
 #: timing -> the k range [first, end) of the fresh pairs that decide the mean-force reading, where it
 #: was declared after a look of the lift-and-drag bar (end None until its own look; frozen then)
-MEAN_FORCE_K: dict[str, tuple[int, int | None]] = {"delayed": (480, None)}
+MEAN_FORCE_K: dict[str, tuple[int, int | None]] = {"delayed": (480, 714)}
 Z95 = 1.959963984540054
 
 
@@ -665,7 +671,7 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
     say(f"hover wake ensemble ({timing}, {cycles} cycles, {steps_per_cycle} steps per cycle{merge_text}): "
         f"{len(members)} members stored in {path.name}{where}, {len(jobs)} to run on "
         f"{workers} worker(s), {n_reuse} of them re-using a stored unmanaged run, {n_unmanaged} unmanaged runs; a "
-        "20-cycle unmanaged run is about 1-3.5 min of one core (by machine), a managed one 4-30 s")
+        "20-cycle unmanaged run is about 0.7-3.5 min of one core (by machine), a managed one 4-30 s")
 
     def wanted() -> list[dict]:
         return [r if k < n_pairs else {key: v for key, v in r.items() if not key.startswith("unmanaged")}
