@@ -96,7 +96,12 @@ def ellipse_boundary(center: np.ndarray, covariance: np.ndarray, radius: float,
     c, w, v = _checked_ellipse(center, covariance, radius)
     if theta is None:
         theta = np.linspace(0.0, 2.0 * math.pi, ELLIPSE_POINTS, endpoint=False)
-    axes = v * (radius * np.sqrt(w))  # columns: the semi-axes
+    return _boundary(c, v * (radius * np.sqrt(w)), theta)
+
+
+def _boundary(c: np.ndarray, axes: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """c + axes (cos theta, sin theta): the boundary points of an ellipse whose columns of ``axes``
+    are its semi-axes."""
     return c[:, None] + axes @ np.vstack([np.cos(theta), np.sin(theta)])
 
 
@@ -112,6 +117,7 @@ def ellipse_norm_range(center: np.ndarray, covariance: np.ndarray, radius: float
     """
     c, w, v = _checked_ellipse(center, covariance, radius)
     semi = radius * np.sqrt(w)
+    axes = v * semi  # columns: the semi-axes
     # the origin in the ellipse's own coordinates: inside where sum (p_i / semi_i)^2 <= 1, a
     # degenerate axis (semi_i ~ 0) admitting only p_i ~ 0
     p = v.T @ (-c)
@@ -124,12 +130,12 @@ def ellipse_norm_range(center: np.ndarray, covariance: np.ndarray, radius: float
         step = theta[1]
         best = 0.0
         for _ in range(6):  # zoom in about the best point: the spacing falls 64-fold a round
-            r = np.hypot(*ellipse_boundary(c, covariance, radius, theta))
+            r = np.hypot(*_boundary(c, axes, theta))
             i = int(np.argmax(sign * r))
             best = float(theta[i])
             theta = best + np.linspace(-step, step, 129)
             step /= 64.0
-        return float(np.hypot(*ellipse_boundary(c, covariance, radius, np.array([best])))[0])
+        return float(np.hypot(*_boundary(c, axes, np.array([best])))[0])
 
     return (0.0 if inside else extreme(-1.0)), extreme(1.0)
 
