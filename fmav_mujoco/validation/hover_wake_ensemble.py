@@ -101,6 +101,19 @@ errors, 0.45 .. 2.57 %). In its own terms that lift change is -5.9 % of the lift
 decisive look. Read after their pairs were seen: advanced (395 pairs) 0.30 .. 1.60 %, symmetric
 (85) 0 .. 2.02 %.
 
+A later onset, declared on 2026-12-24 at 20:35 UTC before any run of it. The check's merge biases the
+delayed lift by 2-8 % already in cycle 2 (-2.2 % +- 0.9 %), while the count is between 300 and 1000
+and only the criterion's merges act, a chord beyond the stroke path, where this timing's slow wake
+stays longest. The variant ``limit=2000, hard=2000`` (the rest the check's) leaves the wake as shed
+until about the fifth cycle and keeps twice as many vortices after that. A managed run costs about
+the same (measured here: 28 s against 24 s, 20 cycles; an unmanaged run 45 s). It is evaluated on the
+stored delayed pairs alone, re-using their unmanaged runs (k from 0 up, at most 714), at one look at
+the clock stop of 22:45 UTC on 2026-12-24, whatever the number of pairs then, with the same verdict
+as the check (lift and drag each within 3 %, 95 %). It is the one variant tried this way on the
+delayed timing. The unmanaged runs were seen before, but this rule was not tuned on them. If it
+passes, the check's merge changes only after the advanced and symmetric timings have also passed it
+on their stored pairs.
+
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
 -1.29 % +- 1.18 %.
