@@ -112,7 +112,10 @@ the clock stop of 22:45 UTC on 2026-12-24, whatever the number of pairs then, wi
 as the check (lift and drag each within 3 %, 95 %). It is the one variant tried this way on the
 delayed timing. The unmanaged runs were seen before, but this rule was not tuned on them. If it
 passes, the check's merge changes only after the advanced and symmetric timings have also passed it
-on their stored pairs.
+on their stored pairs. Added at 20:36 UTC, before any result of the variant was read: the managed runs
+take 13-16 s here, so the delayed pairs will all be complete before the clock stop; the symmetric
+(85 stored pairs) and then the advanced timing (395) follow in the same way, each decided at one look
+over the pairs complete at the clock stop of 23:00 UTC.
 
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
