@@ -454,15 +454,15 @@ def batch_means_error(m: dict[int, float], u: dict[int, float], block: int = BAT
     linearised contribution R (m_k / M - u_k / U) averaged per block, and the SE of the grand mean
     taken from the spread of the block means. Close to the pairs' SE when members are independent,
     larger when neighbours correlate. nan below 2 blocks."""
+    from .batch_means import batch_standard_error
+
     shared = sorted(set(m) & set(u))
-    n_b = len(shared) // block
-    if n_b < 2:
+    if len(shared) // block < 2:
         return math.nan
     mv = np.array([m[k] for k in shared])
     uv = np.array([u[k] for k in shared])
     z = (mv.mean() / uv.mean()) * (mv / mv.mean() - uv / uv.mean())
-    means = z[:n_b * block].reshape(n_b, block).mean(axis=1)
-    return float(means.std(ddof=1) / math.sqrt(n_b))
+    return batch_standard_error(z, block)
 
 
 def pairs_to_decide(n: int, change: float, standard_error: float, bar: float = BAR) -> float:

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .batch_means import batch_standard_error
+
 #: boundary points of the first search for the ellipse's nearest and farthest |d|
 ELLIPSE_POINTS = 1024
 
@@ -184,10 +186,6 @@ def force_change(drag_managed: np.ndarray, lift_managed: np.ndarray, drag_unmana
     radius = hotelling_radius95(n)
     nearest, farthest = ellipse_norm_range(delta, cov, radius)
     verdict = "pass" if farthest < bar else "fail" if nearest > bar else "undecided"
-    n_b = n // block
-    batch = (math.nan, math.nan)
-    if n_b >= 2:
-        z = (x[:n_b * block] - mean) @ jac.T  # each pair's linearised contribution to delta
-        se = z.reshape(n_b, block, 2).mean(axis=1).std(axis=0, ddof=1) / math.sqrt(n_b)
-        batch = (float(se[0]), float(se[1]))
+    se = batch_standard_error((x - mean) @ jac.T, block)  # each pair's linearised contribution to delta
+    batch = (float(se[0]), float(se[1]))
     return ForceChange(n, *means, norm, cov, radius, nearest, farthest, verdict, bar, batch)
