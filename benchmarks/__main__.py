@@ -9,7 +9,8 @@ from . import bench_tasks
 def main() -> None:
     p = argparse.ArgumentParser(prog="python -m benchmarks")
     p.add_argument("--quick", action="store_true", help="fewer wingbeats and repeats (a smoke run)")
-    p.add_argument("only", nargs="?", choices=["hover", "vortex", "vortex-flight", "recording", "tasks"], help="run one benchmark only")
+    p.add_argument("only", nargs="?", choices=["hover", "vortex", "vortex-flight", "recording", "tasks"],
+                   help="run one benchmark only")
     args = p.parse_args()
     if args.only in (None, "hover"):
         bench_hover.run(quick=args.quick)

@@ -113,7 +113,8 @@ def rewards(quick: bool = False) -> dict:
     if quick:
         names = [n + "_ci" for n in names]
     print(f"\nBaseline vs random policy, mean reward per control step over seeds {list(seeds)} (quasi-steady)")
-    print(f"{'task':<24} {'baseline':>9} {'min':>6} {'random':>8} {'baseline failures':<30} {'completed w/o contact':>22}")
+    print(f"{'task':<24} {'baseline':>9} {'min':>6} {'random':>8} {'baseline failures':<30} "
+          f"{'completed w/o contact':>22}")
     out = {}
     for name in names:
         res = {}

@@ -82,7 +82,8 @@ def run(quick: bool = False) -> dict[str, float]:
     rates = {}
     for nt in sorted({1, min(2, threads)}):
         numba.set_num_threads(nt)
-        rates[f"blocked kernel, {nt} thread(s)"] = _rate(lambda: vk.pair_sums(tx, ty, d2, sx, sy, sg, n, 2 * n, ox, oy), pairs)
+        rates[f"blocked kernel, {nt} thread(s)"] = _rate(
+            lambda: vk.pair_sums(tx, ty, d2, sx, sy, sg, n, 2 * n, ox, oy), pairs)
         rates[f"blocked kernel, float32, {nt} thread(s)"] = _rate(
             lambda: vk.pair_sums(*single, n, 2 * n, ox32, oy32), pairs)
     numba.set_num_threads(threads)

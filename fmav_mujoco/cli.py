@@ -56,7 +56,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     ]
     rows += [(f"trim {k}", f"{math.degrees(v):.2f} deg") for k, v in tr.parameters.items()]
     rows += [
-        ("trim residual (clamped)", f"Fz/W - 1 = {tr.lift_to_weight - 1:.1e}, |My|/(W R) = {tr.pitch_moment_ratio:.1e}"),
+        ("trim residual (clamped)",
+         f"Fz/W - 1 = {tr.lift_to_weight - 1:.1e}, |My|/(W R) = {tr.pitch_moment_ratio:.1e}"),
         ("mean lift / weight (flight)", f"{res.mean_lift_over_weight:.4f}"),
         ("position error RMS / max", f"{100 * res.rms_deviation:.2f} cm / {100 * res.max_deviation:.2f} cm"),
         ("largest tilt", f"{math.degrees(res.max_tilt):.2f} deg"),

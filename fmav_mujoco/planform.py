@@ -119,7 +119,8 @@ class Planform:
         if area <= 0:
             raise ValueError("outline encloses no area")
         if pts[:, 0].min() < -1e-12:
-            raise ValueError(f"outline reaches x = {pts[:, 0].min():.4g} m < 0: the wing must lie outboard of the hinge")
+            raise ValueError(f"outline reaches x = {pts[:, 0].min():.4g} m < 0: "
+                             "the wing must lie outboard of the hinge")
         self.outline = np.ascontiguousarray(pts)
         self.name = name
         self._beta = beta
@@ -241,7 +242,8 @@ class Planform:
         a = _poly_moment(self.outline, 0, 0)
         rho = mass / a
         mx, my = _poly_moment(self.outline, 1, 0), _poly_moment(self.outline, 0, 1)
-        xx, yy, xy = _poly_moment(self.outline, 2, 0), _poly_moment(self.outline, 0, 2), _poly_moment(self.outline, 1, 1)
+        xx, yy = _poly_moment(self.outline, 2, 0), _poly_moment(self.outline, 0, 2)
+        xy = _poly_moment(self.outline, 1, 1)
         cx, cy = mx / a, my / a
         sxx = rho * (xx - a * cx * cx)
         syy = rho * (yy - a * cy * cy)

@@ -4,8 +4,8 @@ Every physics step: evaluate the wing kinematics at the current wingbeat phase a
 targets -> ``mj_step1`` (positions, velocities) -> the aero model computes strip loads from the wing
 bodies' state -> ``qfrc_applied`` is overwritten with the generalised forces of each wing's
 resultant (strip loads summed about the hinge: for a rigid wing the same as one ``mj_applyFT`` per
-strip, and computed in numba exactly as ``mj_applyFT`` does, which a test checks) -> ``mj_step2``. No process-global MuJoCo callbacks are used, so any number of simulators can live in
-one process.
+strip, and computed in numba exactly as ``mj_applyFT`` does, which a test checks) -> ``mj_step2``.
+No process-global MuJoCo callbacks are used, so any number of simulators can live in one process.
 
 Servo targets carry velocity and inertia feed-forward: a position actuator gives
 ``kp (ctrl - q) - kv qdot``, so ``ctrl = q_ref + (kv/kp) qdot_ref + (M0/kp) qddot_ref`` (M0 the joint's
@@ -368,7 +368,8 @@ class Simulator:
             from .structure.wing import FlexibleWings
 
             if self.vehicle.structure is None:
-                raise ValueError(f"vehicle {self.vehicle.name!r} defines no wing structure (wing_EI_root, wing_GJ_root)")
+                raise ValueError(f"vehicle {self.vehicle.name!r} defines no wing structure "
+                                 "(wing_EI_root, wing_GJ_root)")
             structure = FlexibleWings(self.vehicle.structure)
         elif isinstance(structure, str):
             raise ValueError(f"structure = {structure!r}; available: 'rigid', 'flexible'")

@@ -125,7 +125,8 @@ def from_model(model: mujoco.MjModel, path: Path | str = "<model>") -> VehicleSp
     }
     planform_texts = [k for k in texts if k.endswith("/planform")]
     if len(planform_texts) != 1:
-        raise VehicleError(f"{path.name}: expected one <text name='VEHICLE/planform'> in <custom>, found {planform_texts}")
+        raise VehicleError(f"{path.name}: expected one <text name='VEHICLE/planform'> in <custom>, "
+                           f"found {planform_texts}")
     name = planform_texts[0].split("/")[0]
     numerics = {
         mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_NUMERIC, i):

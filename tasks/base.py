@@ -162,8 +162,8 @@ class FlightTask(composer.Task):
     ocelli_ambient, ocelli_gain = OCELLI_AMBIENT, OCELLI_GAIN
     fan_azimuths_deg = FAN_AZIMUTHS_DEG
     #: default sensor noise standard deviations (multiplied by ``sensor_noise``)
-    NOISE = {"haltere": 0.05, "ocelli": 0.005, "optic_flow": 0.05, "ventral_flow": 0.05, "proximity": 0.02, "airspeed": 0.01,
-             "wing_load": 1e-6, "altitude": 0.002, "accelerometer": 0.05, "compass": 0.002}
+    NOISE = {"haltere": 0.05, "ocelli": 0.005, "optic_flow": 0.05, "ventral_flow": 0.05, "proximity": 0.02,
+             "airspeed": 0.01, "wing_load": 1e-6, "altitude": 0.002, "accelerometer": 0.05, "compass": 0.002}
 
     def __init__(self, vehicle: str = "fmav", aero: str = "quasi_steady", structure: str | None = None,
                  action_interface: str = "wingbeat", control_substeps: int = 20, residual_scale: float = 0.1,
@@ -513,7 +513,8 @@ class FlightTask(composer.Task):
         k = self.samples_per_wingbeat
         interval = n // k
         obs = OrderedDict()
-        names = ["haltere", "ocelli", "optic_flow", "ventral_flow", "airspeed", "wing_load", "altitude", "accelerometer", "compass"]
+        names = ["haltere", "ocelli", "optic_flow", "ventral_flow", "airspeed", "wing_load", "altitude",
+                 "accelerometer", "compass"]
         if self._arena.spec.kind != "open":
             names.insert(3, "proximity")
         for name in names:

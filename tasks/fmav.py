@@ -211,7 +211,8 @@ class StepPosition(_PointTask):
         self._step = size
 
     def reference_distance(self) -> float:
-        return min(float(np.linalg.norm(self._com - self.target())), float(np.linalg.norm(self._com - self.nominal_start())))
+        return min(float(np.linalg.norm(self._com - self.target())),
+                   float(np.linalg.norm(self._com - self.nominal_start())))
 
     def reward_terms(self, physics=None):
         L = self.length

@@ -146,7 +146,8 @@ def test_spinning_wing_settles_on_the_stiffened_static_deflection(fmav):
             np.zeros((1, 12)), lump_table(b), np.zeros((n, 3)), to_lumps, np.eye(n), M, C, K, np.zeros_like(M), E,
             np.zeros_like(M),
             np.array([g.h, g.beta, g.gamma, g.am, g.af]), 0,
-            np.array([1e-10, 100.0, 0.1, 0.45, 0.01, 1.0]), 1.0, d, v, a, fp, mom, flex, split, added, hinge, iters, work)
+            np.array([1e-10, 100.0, 0.1, 0.45, 0.01, 1.0]), 1.0, d, v, a, fp, mom, flex, split, added, hinge, iters,
+            work)
     for _ in range(20000):
         assert structure_step(*args) == 0
     expected = np.linalg.solve(b.K_tilde + rotating_stiffness(b, (0.0, 0.0, spin)), np.full(n, 1e-3))
@@ -194,7 +195,8 @@ def _kernel_args(beam, h, d, v, a, coupling_mode=1):
             np.zeros((1, 6)), np.zeros((1, 1, 14)), np.zeros((1, 12)), lump_table(beam), np.zeros((1, 3)),
             np.zeros((n, 1)), np.zeros((1, n)), M, C, K, np.zeros_like(M), E, np.zeros_like(M),
             np.array([g.h, g.beta, g.gamma, g.am, g.af]), coupling_mode, np.array([1e-10, 100, 0.1, 0.45, 0.01, 1.0]),
-            1.0, d, v, a, np.zeros((1, 2 * n)), np.zeros((1, 6)), np.zeros((1, 1, 3)), np.zeros((1, 3)), np.zeros(1), hinge,
+            1.0, d, v, a, np.zeros((1, 2 * n)), np.zeros((1, 6)), np.zeros((1, 1, 3)), np.zeros((1, 3)), np.zeros(1),
+            hinge,
             np.zeros(1, dtype=np.int64), np.zeros((8, 2 * n)))
     return args, hinge
 

@@ -58,7 +58,8 @@ class BaselineGains:
             wingbeat mean lags by half a wingbeat).
         drag_feedforward: fraction of the wind's drag (drag derivatives x estimated wind) fed forward.
         avoid_lookahead: an obstacle ahead closer than avoid_lookahead x avoid_distance steers the
-            vehicle sideways; avoid_corridor: half-width of the swept path, m; avoid_smoothing: per-wingbeat smoothing factor of the avoidance command.
+            vehicle sideways; avoid_corridor: half-width of the swept path, m; avoid_smoothing:
+            per-wingbeat smoothing factor of the avoidance command.
         cruise_fraction: lowest speed toward a waypoint, as a fraction of max_speed (the task moves the
             waypoint on once it is passed).
         wind_filter: per-wingbeat gain of the wind estimate (ventral-flow ground speed minus

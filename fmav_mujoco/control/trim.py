@@ -181,7 +181,8 @@ def trim(
         f, m = measure_wrench(sim)
         r = np.array([(f[2] - weight) / weight, m[1] / (weight * R), f[0] / weight])
         if progress:
-            progress(f"  trim eval {evals:3d}: " + ", ".join(f"{k}={math.degrees(v):7.2f} deg" for k, v in zip(parameters, x))
+            progress(f"  trim eval {evals:3d}: "
+                     + ", ".join(f"{k}={math.degrees(v):7.2f} deg" for k, v in zip(parameters, x))
                      + f"  |res|={np.linalg.norm(r):.2e}")
         return r
 
@@ -264,7 +265,8 @@ def refine_trim(start: TrimResult, vehicle: VehicleSpec | str = "fmav", aero="vo
     if np.linalg.norm(r) > tolerance:
         raise TrimError(f"refining the trim of {vehicle.name!r} for the {aero} tier left the residual "
                         f"[(Fz-W)/W, My/(W R), Fx/W] = {np.round(r, 4).tolist()} (tolerance {tolerance}) after "
-                        f"{iterations} steps at " + ", ".join(f"{k} = {math.degrees(v):.2f} deg" for k, v in zip(names, x)))
+                        f"{iterations} steps at "
+                        + ", ".join(f"{k} = {math.degrees(v):.2f} deg" for k, v in zip(names, x)))
     out = TrimResult(kinematics=candidate(x), parameters=dict(zip(names, map(float, x))), mean_force=f, mean_moment=m,
                      weight=weight, wing_length=R, evaluations=evals, aero=getattr(sim.aero, "name", str(aero)),
                      structure=start.structure, derivatives=start.derivatives,

@@ -75,7 +75,8 @@ def run_inertia_vs_aero(out_dir: str | Path, vehicle: str = "hoverfly", wingbeat
         a.legend(fontsize=8)
         a.grid(alpha=0.3)
     fig.suptitle(f"{sim.vehicle.name}: inertial versus aerodynamic bending loads (seed Fig. 6), "
-                 f"{sim.kinematics.frequency:g} Hz, tip deflection {1e3 * np.abs(sim.structure.tip_deflection()).max():.2f} mm")
+                 f"{sim.kinematics.frequency:g} Hz, tip deflection "
+                 f"{1e3 * np.abs(sim.structure.tip_deflection()).max():.2f} mm")
     fig.tight_layout()
     path = out / "inertia_vs_aero.png"
     fig.savefig(path, dpi=110)

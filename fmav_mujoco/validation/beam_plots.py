@@ -49,7 +49,8 @@ def write_beam_validation(out_dir: str | Path, progress: Callable[[str], None] |
     i20 = int(np.flatnonzero(ns == 20)[0])
     fig.suptitle(f"Uniform cantilever: at n = 20 bending <= {bend[i20].max():.2f} %, torsion mode 5 "
                  f"{tors[i20, 4]:.2f} % (rule: n = {lumps_for_accuracy(5, 2.0)} for 5 modes at 2 %)")
-    say(f"  beam n = 20: bending errors {np.round(bend[i20], 3).tolist()} %, torsion {np.round(tors[i20], 3).tolist()} %")
+    say(f"  beam n = 20: bending errors {np.round(bend[i20], 3).tolist()} %, "
+        f"torsion {np.round(tors[i20], 3).tolist()} %")
     fig.tight_layout()
     path = out / "beam_frequencies.png"
     fig.savefig(path, dpi=110)

@@ -113,7 +113,7 @@ def fly_robofly(kinematics: Harmonic, aero="quasi_steady", n_wingbeats: float = 
     dt = sim.dt
     chords = np.cumsum(speed) * dt / v.planform.mean_chord
     whole = int(n // spw) * spw
-    q_ref = 0.5 * rho * area * float(np.mean(speed[:whole] ** 2)) if whole else 0.5 * rho * area * float(np.mean(speed**2))
+    q_ref = 0.5 * rho * area * float(np.mean((speed[:whole] if whole else speed) ** 2))
     cl = lift / q_ref
     cd = drag / q_ref
     sel = slice(skip_wingbeats * spw, whole) if whole > skip_wingbeats * spw else slice(0, n)

@@ -182,7 +182,8 @@ def _rotation(out: Path, say) -> Path:
                               lambda t: (-math.radians(5.0) - omega * t, -omega), 1.0, pivot=pivot)
         h = VortexSection(1.0, dt, lev="none", merge=Amalgamation()).run(mot, 1600)
         series[pivot] = (h.t_force, h.body_components("force_circ")[1])
-    expected = ref.rotational_normal_force(1.0, 1.0, omega, 1.0, 0.0) - ref.rotational_normal_force(1.0, 1.0, omega, 1.0, 0.5)
+    expected = (ref.rotational_normal_force(1.0, 1.0, omega, 1.0, 0.0)
+                - ref.rotational_normal_force(1.0, 1.0, omega, 1.0, 0.5))
     t, f0 = series[0.0]
     diff = f0 - series[0.5][1]
     fig, ax = plt.subplots(figsize=(7, 3.5))
