@@ -117,6 +117,27 @@ take 13-16 s here, so the delayed pairs will all be complete before the clock st
 (85 stored pairs) and then the advanced timing (395) follow in the same way, each decided at one look
 over the pairs complete at the clock stop of 23:00 UTC.
 
+The delayed result (all 714 pairs, k = 0-713, complete at 22:01 UTC, none diverged): mean C_L managed
+0.2653, unmanaged 0.2777; lift -4.45 % +- 1.17 % (95 % -6.75 .. -2.14 %; batch +-1.08 %), drag -0.03 %
++- 0.29 %: undecided, no better than the check's merge over the same 714 pairs (-5.25 % +- 1.24 %,
+95 % -7.68 .. -2.81 %; drag +0.79 % +- 0.33 %). What the later onset shows is where the bias comes
+from. Cycles 2-5 are the same in both runs (the count stays below 2000; the pairs' lifts correlate
+1.00), cycles 6-10 change by -1.1 % +- 2.0 %, cycles 11-20 by -8.2 % +- 2.1 % (growth -7.5 % +- 2.4
+%). Under the check's merge the change is -1.8 % +- 0.8 % in cycle 2, -6.3 % +- 2.5 % in cycles 4-5,
+-8.3 % +- 2.3 % in 6-10 and -4.3 % +- 1.9 % in 11-20. So the lift falls some 5-8 % a few cycles
+after the count reaches the bound, whether that is 1000 or 2000 vortices. It is not the criterion's
+early merges beside the stroke path: it is the bounded wake. Keeping more of it only delays the
+drop, and a merge rule that does not bias this timing needs another idea, not another count. Read as
+the mean force vector, the variant's ellipse spans 0.28 .. 1.21 % and the check's over the same 714
+pairs 0.69 .. 1.66 % (both read after the pairs were seen). Symmetric (85 pairs, complete at 22:10
+UTC): lift -0.12 % +- 0.57 % (95 % -1.24 .. +1.01 %), drag +0.17 % +- 0.58 %: pass (the check's
+merge: +0.49 % +- 0.57 %); its cycles 2-5 are identical too. Advanced (395 pairs,
+complete at 22:49 UTC): lift -0.05 % +- 0.52 % (95 % -1.08 .. +0.98 %), drag -0.22 % +- 0.19 %: pass
+(the check's merge: -1.79 % +- 0.54 %). So the later onset passes the advanced and symmetric timings
+with changes closer to 0 than the check's merge, and leaves the delayed timing as undecided as
+before. It is a candidate for the check's merge; it has not replaced it (the check's stored records,
+names and looks would move with it).
+
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
 -1.29 % +- 1.18 %.
