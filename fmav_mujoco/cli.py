@@ -110,7 +110,7 @@ def cmd_trim(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     merge = {name: value for name, value in (("limit", args.merge_limit), ("hard", args.merge_hard),
                                              ("near", args.merge_near), ("gamma_max", args.merge_gamma_max),
-                                             ("hard_rule", args.merge_hard_rule))
+                                             ("hard_rule", args.merge_hard_rule), ("v0", args.merge_v0))
              if value is not None}
     if args.suite != "hover-wake-ensemble" and merge:
         raise ValueError(f"--merge-* options apply to the hover-wake-ensemble suite only, not to {args.suite!r}")
@@ -306,7 +306,9 @@ def build_parser() -> argparse.ArgumentParser:
                              ("hard", int, "vortex count above which merging no longer waits for the criterion"),
                              ("near", float, "protected distance from the plate and stroke, chords"),
                              ("gamma-max", float, "strength cap of a merged vortex, u_ref c"),
-                             ("hard-rule", str, "which vortex merges above the hard count: oldest or farthest")):
+                             ("hard-rule", str, "which vortex merges above the hard count: oldest, farthest or "
+                              "same_sign"),
+                             ("v0", float, "tolerance of Spalart's criterion (0: merges above the hard count only)")):
         v.add_argument(f"--merge-{name}", type=kind, default=None, help=f"hover-wake-ensemble: merge variant, "
                        f"{what} (default: the check's); re-uses the stored unmanaged runs")
     v.set_defaults(func=cmd_validate)

@@ -95,7 +95,11 @@ class Amalgamation:
     cap. An opposite-sign merge conserves circulation but not the pair's impulse; done at the far end
     of the wake, where a vortex's influence on the plate is least, rather than on the oldest vortex
     wherever it is. A capped wake needs such merges to stay bounded: its sum |G| grows by what every
-    stroke sheds.
+    stroke sheds. "same_sign": as "farthest", but of the vortices that still have a same-sign partner
+    under the cap, the farthest merges with its nearest one at their circulation centroid, so every
+    merge conserves the wake's linear impulse (sum G z); only when no same-sign merge is left (the
+    wake saturated at the cap, sum |G| / gamma_max above the hard count) does a merge follow
+    "farthest", counted in ``st[S_MERGE_FALLBACK]``.
     """
 
     limit: int = 200
@@ -114,7 +118,7 @@ PRECISIONS = {"double": np.float64, "single": np.float32}
 _LEV = {"kutta": vk.LEV_ALWAYS, "lesp": vk.LEV_LESP, "none": vk.LEV_NEVER}
 _SCHEMES = {"euler": vk.SCHEME_EULER, "rk2": vk.SCHEME_RK2}
 #: Amalgamation.hard_rule -> kernel code: which vortex merges above the hard count
-HARD_RULES = {"oldest": vk.HARD_OLDEST, "farthest": vk.HARD_FARTHEST}
+HARD_RULES = {"oldest": vk.HARD_OLDEST, "farthest": vk.HARD_FARTHEST, "same_sign": vk.HARD_SAME_SIGN}
 
 
 class SectionHistory:

@@ -27,9 +27,9 @@ P_SUB_TOL, P_SUB_MAX, P_MERGE_V0, P_MERGE_D0, P_MERGE_LIMIT, P_MERGE_HARD, P_MER
 P_TE_SHED, P_CAPTURE, P_MERGE_NEAR, P_DECAY, P_DROP, P_NASCENT_ANGLE, P_WALL_CORE = 17, 18, 19, 20, 21, 22, 23
 P_SWEEP_ON, P_SWEEP_X0, P_SWEEP_Y0, P_SWEEP_X1, P_SWEEP_Y1, P_MERGE_GMAX = 24, 25, 26, 27, 28, 29
 P_LAG = 30  # orbit lag tau of the Euler scheme, s (see _section_step)
-P_MERGE_HARD_RULE = 31  # which vortex merges above the hard count (HARD_OLDEST, HARD_FARTHEST; see _merge_old)
+P_MERGE_HARD_RULE = 31  # which vortex merges above the hard count (HARD_OLDEST, ...; see _merge_old)
 N_PARAMS = 32
-HARD_OLDEST, HARD_FARTHEST = 0, 1
+HARD_OLDEST, HARD_FARTHEST, HARD_SAME_SIGN = 0, 1, 2
 LEV_ALWAYS, LEV_LESP, LEV_NEVER = 0, 1, 2
 SCHEME_EULER, SCHEME_RK2 = 0, 1
 
@@ -38,7 +38,8 @@ S_P_CIRC_RE, S_P_CIRC_IM, S_P_NC_RE, S_P_NC_IM, S_PI_CIRC, S_PI_NC, S_LAST_TE, S
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9)
 S_ART_RE, S_ART_IM, S_ART_PI, S_MERGED, S_GUARDED = 10, 11, 12, 13, 14
 S_RESTART_TE, S_RESTART_LE, S_CAPTURED = 15, 16, 17  # diagnostics: sheet restarts per edge, captures
-N_STATE = 18
+S_MERGE_FALLBACK = 18  # diagnostic: merges of HARD_SAME_SIGN that fell back to _merge_farthest's rule
+N_STATE = 19
 
 # ---- output array layout (float64), one row per step
 O_FX_C, O_FY_C, O_FX_NC, O_FY_NC, O_M_C, O_M_NC, O_GAMMA_B, O_LESP, O_GAM_TE, O_GAM_LE, O_N, O_SUB, O_ERR = (
@@ -329,7 +330,8 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
     all in chords, G in U_ref c), if that is below V0. Above the hard count, with the hard rule
     HARD_OLDEST, the criterion is waived and an oldest vortex with no same-sign candidate merges with
     the nearest one of either sign (placed at the |G|-weighted centroid); with HARD_FARTHEST the
-    criterion always holds and ``_merge_farthest`` brings the count down to the hard count.
+    criterion always holds and ``_merge_farthest`` brings the count down to the hard count, with
+    HARD_SAME_SIGN ``_merge_farthest_same`` (same-sign merges only while any is possible).
     Vortices of zero circulation are dropped. Circulation is conserved, and sum G z for same-sign
     merges; the change of the pair impulse is booked as artificial.
 
@@ -398,7 +400,7 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
             # no same-sign partner within the window: above the hard cap the nearest one takes it
             # (circulation-weighted by magnitude, so the merged vortex stays between the two)
             best = nearest
-        if best < 0 or (best_m > v0 and (n <= hard or rule == HARD_FARTHEST)):
+        if best < 0 or (best_m > v0 and (n <= hard or rule != HARD_OLDEST)):
             if skip_on:
                 start = i + 1
                 continue
@@ -407,6 +409,8 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
         merges += 1
     if rule == HARD_FARTHEST:
         n = _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax)
+    elif rule == HARD_SAME_SIGN:
+        n = _merge_farthest_same(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax)
     return n
 
 
@@ -477,6 +481,83 @@ def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax)
         if best < 0:
             break
         n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
+    return n
+
+
+@njit(cache=True, fastmath=False)
+def _merge_farthest_same(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax):
+    """Above the hard count, same-sign merges only: of the vortices beyond ``near`` (the newest four
+    excepted) that still have a same-sign partner under the cap ``gmax`` (m^2/s), the one farthest from
+    the kept region (``_merge_dist``) merges with its nearest such partner at their circulation
+    centroid. A same-sign merge conserves circulation and sum G z, so the wake's linear impulse (the
+    hover jet's momentum) is kept, which the opposite-sign merges of ``_merge_farthest`` destroy. Only
+    when no same-sign merge is possible (all saturated at the cap) does one merge follow
+    ``_merge_farthest`` instead, counted in ``st[S_MERGE_FALLBACK]``, so the count stays bounded.
+    Up to 8 merges a call. Returns the new count."""
+    near = prm[P_MERGE_NEAR]
+    rho = prm[P_RHO]
+    for _ in range(8):
+        if n <= hard:
+            break
+        protect = n - 4  # the newest vortices of each edge are never merged
+        # the two weakest eligible |G| of each sign (index 0: positive, 1: negative), so that a vortex
+        # knows in O(1) whether any same-sign partner could join it under the cap
+        w1p, w2p, w1n, w2n = math.inf, math.inf, math.inf, math.inf
+        i1p, i1n = -1, -1
+        for k in range(protect):
+            if gam[k] == 0.0 or _merge_dist(z[k], zc, c, prm) < near:
+                continue
+            g = abs(gam[k])
+            if gam[k] > 0.0:
+                if g < w1p:
+                    w2p, w1p, i1p = w1p, g, k
+                elif g < w2p:
+                    w2p = g
+            else:
+                if g < w1n:
+                    w2n, w1n, i1n = w1n, g, k
+                elif g < w2n:
+                    w2n = g
+        i = -1
+        di = -1.0
+        for k in range(protect):
+            dk = _merge_dist(z[k], zc, c, prm)
+            if dk < near or dk <= di:
+                continue
+            if gam[k] == 0.0:
+                i = k  # no circulation: dropped below, carries no impulse
+                di = dk
+                continue
+            if gam[k] > 0.0:
+                w = w2p if k == i1p else w1p
+            else:
+                w = w2n if k == i1n else w1n
+            if abs(gam[k]) + w <= gmax:
+                i = k
+                di = dk
+        if i >= 0 and gam[i] == 0.0:
+            n = _drop(z, gam, edge, n, i, st, zeta_c)
+            continue
+        best = -1
+        if i >= 0:
+            best_d = math.inf
+            for k in range(protect):
+                if k == i or gam[k] * gam[i] <= 0.0 or abs(gam[i] + gam[k]) > gmax:
+                    continue
+                if _merge_dist(z[k], zc, c, prm) < near:
+                    continue
+                sep = abs(z[i] - z[k])
+                if sep < best_d and _merge_dist(_merged_position(z[i], gam[i], z[k], gam[k]), zc, c, prm) >= near:
+                    best_d = sep
+                    best = k
+        if best >= 0:
+            n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
+            continue
+        m = _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, n - 1, gmax)
+        if m == n:
+            break  # nothing may merge at all
+        st[S_MERGE_FALLBACK] += 1
+        n = m
     return n
 
 

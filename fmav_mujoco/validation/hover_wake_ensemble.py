@@ -138,6 +138,28 @@ with changes closer to 0 than the check's merge, and leaves the delayed timing a
 before. It is a candidate for the check's merge; it has not replaced it (the check's stored records,
 names and looks would move with it).
 
+Far same-sign merges only, declared on 2026-12-24 at 23:21 UTC before any ensemble run of it. Two
+single runs (delayed, phase offset 3e-4 rad, not a member) measured first: under the later onset
+the count never exceeds its hard count (the criterion's merges keep it at 2000; the hard rules
+"farthest" and "same_sign" give identical runs), and its wake keeps 98 % of the unmanaged sum |G|
+at cycle 20 (532 against 543 u_ref c). So the later onset merges same-sign vortices only, which
+conserve the wake's impulse, and the impulse of opposite-sign merges is not what biases its lift.
+Its merged vortices (|G| > 0.3 u_ref c) sit 3-8 chords from the stroke band at cycle 20 (10 % and
+50 % quantiles), and the criterion's oldest-first order, which passes over saturated vortices,
+brings its merges nearer the stroke as the wake saturates at the cap. The variant
+``limit=2000, hard=2000, v0=0, hard_rule="same_sign"`` takes the criterion out (v0 = 0: no merge by
+it) and leaves every merge to the hard rule "same_sign" (:class:`~fmav_mujoco.aero.vortex2d.Amalgamation`):
+above 2000 vortices the one farthest from the stroke band that still has a same-sign partner under
+the cap merges with its nearest such partner, so merges happen at the far edge of the wake and
+every one conserves sum G z; a merge of opposite signs only when no same-sign one is possible
+(none in the single run). It is evaluated as the later onset was: on the stored delayed pairs
+alone, re-using their unmanaged runs, k from 0 up, at one look over the pairs complete at the clock
+stop of 01:15 UTC on 2026-12-25 whatever their number (all 714 expected: 12-20 s a managed run),
+with the check's verdict (lift and drag each within 3 %, 95 %). Those pairs have been seen under two
+rules, and this one was chosen on what they showed (the per-cycle changes above), though not tuned
+on them: a pass would need fresh pairs (k >= 714) to confirm it, and the advanced and symmetric
+timings their own looks, before the check's merge could change.
+
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
 -1.29 % +- 1.18 %.
@@ -188,7 +210,11 @@ import numpy as np
 #: the acceptance bar of issue 3 on the change of the mean lift (and drag)
 BAR = 0.03
 #: the merge settings a variant may change (the swept segment and the rest stay the check's)
-MERGE_KEYS = ("limit", "hard", "near", "gamma_max", "hard_rule")
+MERGE_KEYS = ("limit", "hard", "near", "gamma_max", "hard_rule", "v0")
+#: the variable merge settings that ``checks.HOVER_WAKE_MERGE`` leaves at the Amalgamation defaults: a
+#: record names them in its "settings" only where a variant sets them otherwise (the stored records
+#: predate them)
+_DEFAULT_MERGE = {"v0": 1e-3}
 #: rotation-phase step between members (rad)
 PHASE_STEP = 1e-9
 #: timing -> the members of its decisive look (k below this), where a stopping rule fixed one: the
@@ -255,7 +281,7 @@ def merge_variant(merge: dict | None) -> tuple[tuple[str, float], ...]:
 
     Raises:
         ValueError: for an unknown name, limit or hard not a positive integer, hard below limit,
-            near < 0 or gamma_max <= 0.
+            near < 0, gamma_max <= 0, an unknown hard_rule or v0 < 0.
     """
     from ..aero.vortex2d import HARD_RULES
     from .checks import HOVER_WAKE_MERGE
@@ -264,7 +290,8 @@ def merge_variant(merge: dict | None) -> tuple[tuple[str, float], ...]:
     unknown = sorted(set(merge) - set(MERGE_KEYS))
     if unknown:
         raise ValueError(f"unknown merge setting(s) {unknown}; allowed: {list(MERGE_KEYS)}")
-    full = {**HOVER_WAKE_MERGE, **merge}
+    base = {**_DEFAULT_MERGE, **HOVER_WAKE_MERGE}
+    full = {**base, **merge}
     for name in ("limit", "hard"):
         v = full[name]
         if not (isinstance(v, (int, float)) and math.isfinite(v) and int(v) == v and v >= 1):
@@ -278,12 +305,16 @@ def merge_variant(merge: dict | None) -> tuple[tuple[str, float], ...]:
         raise ValueError(f"merge gamma_max = {full['gamma_max']!r} must be > 0 (u_ref c; inf: no cap)")
     if full["hard_rule"] not in HARD_RULES:
         raise ValueError(f"merge hard_rule = {full['hard_rule']!r}; allowed: {sorted(HARD_RULES)}")
-    return tuple(sorted((n, full[n]) for n in MERGE_KEYS if full[n] != HOVER_WAKE_MERGE[n]))
+    if not (isinstance(full["v0"], (int, float)) and math.isfinite(full["v0"]) and full["v0"] >= 0.0):
+        raise ValueError(f"merge v0 = {full['v0']!r} must be finite and >= 0 (0: no merges by the criterion)")
+    full["v0"] = float(full["v0"])
+    return tuple(sorted((n, full[n]) for n in MERGE_KEYS if full[n] != base[n]))
 
 
 def merge_settings(variant: tuple[tuple[str, float | str], ...] = ()) -> dict:
-    """All the merge settings (MERGE_KEYS) of a variant (the check's merge with the variant's changes): stored in
-    every record, so that a record stays tied to the merge it ran with if the check's merge changes."""
+    """All the merge settings of a variant (the check's merge with the variant's changes; a setting of
+    ``_DEFAULT_MERGE`` only where the variant sets it): stored in every record, so that a record stays
+    tied to the merge it ran with if the check's merge changes."""
     from .checks import HOVER_WAKE_MERGE
 
     return {n: v for n, v in sorted({**HOVER_WAKE_MERGE, **dict(variant)}.items())}
