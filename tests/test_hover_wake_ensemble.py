@@ -348,9 +348,25 @@ def test_merge_variants_are_named_by_what_differs_from_the_check():
         "hover_wake_ensemble_advanced_20cycles_150steps_merge-hard600-hard_ruleoldest.jsonl"
 
 
+def test_the_criterion_tolerance_is_a_variant_only_where_it_differs_from_the_amalgamation_default():
+    """v0 joined the variable settings after the stored records were written: the check's merge and
+    a variant that leaves v0 at its default keep their settings (and so their stored records)."""
+    from fmav_mujoco.aero.vortex2d import Amalgamation
+
+    assert hwe.merge_variant({"v0": Amalgamation.v0}) == ()
+    assert hwe.merge_settings() == dict(sorted(checks.HOVER_WAKE_MERGE.items()))
+    v = hwe.merge_variant({"v0": 0, "hard_rule": "same_sign", "limit": 2000, "hard": 2000})
+    assert v == (("hard", 2000), ("hard_rule", "same_sign"), ("limit", 2000), ("v0", 0.0))
+    assert hwe.merge_settings(v) == {**checks.HOVER_WAKE_MERGE, "hard": 2000, "hard_rule": "same_sign",
+                                     "limit": 2000, "v0": 0.0}
+    assert hwe.member_path("d", "delayed", 20, 150, dict(v)).name == \
+        "hover_wake_ensemble_delayed_20cycles_150steps_merge-hard2000-hard_rulesame_sign-limit2000-v00.0.jsonl"
+
+
 @pytest.mark.parametrize("merge", [{"window": 5}, {"limit": 0}, {"limit": 2.5}, {"hard": 100}, {"near": -1.0},
                                    {"near": math.nan}, {"gamma_max": 0.0}, {"gamma_max": math.nan},
-                                   {"hard_rule": "youngest"}, {"gamma_max": "0.5"}])
+                                   {"hard_rule": "youngest"}, {"gamma_max": "0.5"}, {"v0": -1e-3},
+                                   {"v0": math.inf}, {"v0": "0"}])
 def test_bad_merge_variants_raise(tmp_path, merge):
     with pytest.raises(ValueError):
         hwe.run_ensemble(tmp_path, n_pairs=2, cycles=2, steps_per_cycle=40, merge=merge)

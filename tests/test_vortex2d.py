@@ -464,13 +464,15 @@ def test_the_lag_spreads_an_orbit_like_a_forward_euler_step_of_tau():
     assert abs(plain / spread(tau / 8) - 1.0) < 0.01
 
 
-def _far_merge(gam_far: float, gam_nbr: float, gamma_max: float, n_extra: int = 0):
+def _far_merge(gam_far: float, gam_nbr: float, gamma_max: float, n_extra: int = 0, hard_rule: str = "farthest",
+               state: np.ndarray | None = None):
     """One call of the amalgamation on a hand-placed wake above its hard count (plate at rest at the
     origin, c = 1 m, u_ref = 1 m/s, so circulations are in u_ref c; Spalart's criterion made too strict
     to merge anything): the 4 newest vortices and one 0.8 chords from the plate end (inside ``near``)
     sit by the plate, a pair (+0.2, -0.2) 30 chords off, and the farthest vortex (gam_far) 40 chords off
     with a neighbour (gam_nbr) 0.5 chords nearer; n_extra more vortices of alternating sign 20 chords
-    off make the count exceed the hard count by n_extra + 1."""
+    off make the count exceed the hard count by n_extra + 1. ``state``: an array of N_STATE to use (and
+    read afterwards) as the section's state."""
     from fmav_mujoco.aero import vortex_kernels as vk
 
     far = [40.0 + 0.0j, 39.5 + 0.0j, 30.0 + 0.0j, 30.0 + 1.5j] + [complex(20.0, 2.0 * j) for j in range(n_extra)]
@@ -480,8 +482,8 @@ def _far_merge(gam_far: float, gam_nbr: float, gamma_max: float, n_extra: int = 
     n = z.size
     hard = n - 1 - n_extra
     sec = VortexSection(C, 0.01, u_ref=1.0, merge=Amalgamation(limit=hard, hard=hard, v0=1e-30, near=1.0,
-                                                              gamma_max=gamma_max, hard_rule="farthest"))
-    st = np.zeros(vk.N_STATE)
+                                                              gamma_max=gamma_max, hard_rule=hard_rule))
+    st = np.zeros(vk.N_STATE) if state is None else state
     st[vk.S_LAST_TE], st[vk.S_LAST_LE] = n - 2, n - 1
     zc, rot, a = 0.0j, 1.0 + 0.0j, 0.25 * C
     zeta_c = np.array([vk.to_circle(zk, a) for zk in z])
@@ -519,20 +521,14 @@ def test_the_farthest_rule_brings_the_count_down_to_the_hard_count_in_one_call()
     assert np.abs(z).max() < 40.0  # the farthest went first
 
 
-def test_a_bad_hard_rule_raises():
-    with pytest.raises(ValueError, match="hard_rule"):
-        VortexSection(1.0, 0.01, merge=Amalgamation(hard_rule="youngest"))
-
-
-def test_kelvin_holds_through_the_farthest_rules_opposite_sign_merges():
-    """Kelvin (total circulation from the far velocity field zero to 1e-12 of the shed |Gamma|) through
-    the farthest rule's merges, many of them joining vortices of opposite sign (the nearest neighbour
-    of the farthest vortex is often one): the wake's sum |Gamma| falls to a third of what was shed
-    (same-sign merges keep it), and the count stays at the hard one."""
+def _kelvin_run(hard_rule: str):
+    """300 steps of the 45-degree impulsive start (dt 0.02 c/U) merging above 120 vortices, hard count
+    160, under ``hard_rule``: (section, |Gamma| shed, worst Kelvin residual relative to the wake's
+    sum |Gamma| over every 30th step, vortex count per step)."""
     from fmav_mujoco.aero import vortex_kernels as vk
 
     sec = VortexSection(C, 0.02, rho=checks.RHO, lev="kutta", u_ref=U, substep_tol=0.01,
-                        merge=Amalgamation(limit=120, hard=160, hard_rule="farthest"))
+                        merge=Amalgamation(limit=120, hard=160, hard_rule=hard_rule))
     mot = impulsive_start(U, 45.0, C)
     sec.start(mot(0.0))
     shed = 0.0
@@ -546,6 +542,73 @@ def test_kelvin_holds_through_the_farthest_rules_opposite_sign_merges():
             z, gam, _ = sec.vortices()
             total = checks._far_field_circulation(sec, radius=4.0 * np.abs(z).max())
             worst = max(worst, abs(total) / np.abs(gam).sum())
+    return sec, shed, worst, counts
+
+
+def test_the_same_sign_rule_merges_the_farthest_vortex_with_its_nearest_same_sign_partner():
+    """hard_rule "same_sign": the farthest vortex (+0.3, 40 chords off) passes over its opposite-sign
+    neighbour 0.5 chords away (which "farthest" takes) for the nearest same-sign vortex beyond ``near``
+    (+0.2 at 30 chords), at the circulation centroid: sum G and sum G z (the wake's linear impulse)
+    conserved exactly, no fallback."""
+    from fmav_mujoco.aero import vortex_kernels as vk
+
+    st = np.zeros(vk.N_STATE)
+    z0, g0, z, gam, hard = _far_merge(0.3, -0.2, gamma_max=1.0, hard_rule="same_sign", state=st)
+    assert z.size == hard and st[vk.S_MERGE_FALLBACK] == 0
+    assert math.isclose(gam.sum(), g0.sum(), rel_tol=0, abs_tol=1e-15)
+    assert abs((gam * z).sum() - (g0 * z0).sum()) < 1e-13
+    merged = np.flatnonzero(np.isclose(gam, 0.5))
+    assert merged.size == 1 and abs(z[merged[0]] - 36.0) < 1e-13  # (0.3 * 40 + 0.2 * 30) / 0.5
+    assert np.any((z == 39.5) & (gam == -0.2))  # the opposite-sign neighbour is left as it was
+    np.testing.assert_array_equal(z[[0, -4, -3, -2, -1]], z0[[0, -4, -3, -2, -1]])  # the kept region
+
+
+def test_under_the_cap_the_same_sign_rule_takes_the_farthest_vortex_that_has_a_partner():
+    """Cap 0.45: +0.3 and +0.2 would make 0.5, so the farthest vortex has no partner; the farthest one
+    that has (the -0.2 at 39.5) merges with the other -0.2, at their midpoint. Cap 0.35: no same-sign
+    merge is possible at all, so one merge falls back to the "farthest" rule (+0.3 with its opposite
+    neighbour, at the |G|-weighted point; circulation conserved) and is counted."""
+    from fmav_mujoco.aero import vortex_kernels as vk
+
+    st = np.zeros(vk.N_STATE)
+    z0, g0, z, gam, hard = _far_merge(0.3, -0.2, gamma_max=0.45, hard_rule="same_sign", state=st)
+    assert z.size == hard and st[vk.S_MERGE_FALLBACK] == 0
+    assert abs((gam * z).sum() - (g0 * z0).sum()) < 1e-13
+    merged = np.flatnonzero(np.isclose(gam, -0.4))
+    assert merged.size == 1 and abs(z[merged[0]] - (39.5 + 30.0 + 1.5j) / 2) < 1e-13
+    assert np.any((z == 40.0) & (gam == 0.3)) and np.any((z == 30.0) & (gam == 0.2))
+    st = np.zeros(vk.N_STATE)
+    z0, g0, z, gam, hard = _far_merge(0.3, -0.2, gamma_max=0.35, hard_rule="same_sign", state=st)
+    assert z.size == hard and st[vk.S_MERGE_FALLBACK] == 1
+    assert math.isclose(gam.sum(), g0.sum(), rel_tol=0, abs_tol=1e-15)
+    merged = np.flatnonzero(np.isclose(gam, 0.1) & (np.abs(z) > 2.0))
+    assert merged.size == 1 and abs(z[merged[0]] - (0.3 * 40.0 + 0.2 * 39.5) / 0.5) < 1e-13
+
+
+def test_kelvin_and_sum_abs_gamma_hold_through_the_same_sign_rule():
+    """The run of the Kelvin test below under hard_rule "same_sign" without a cap: the count stays at
+    the hard one, every merge joins vortices of one sign (no fallback), so the wake keeps all the
+    |Gamma| that was shed (less what the plate took back), and Kelvin holds to 1e-12."""
+    from fmav_mujoco.aero import vortex_kernels as vk
+
+    sec, shed, worst, counts = _kelvin_run("same_sign")
+    assert worst < 1e-12
+    assert max(counts) <= 160 and min(counts[-50:]) >= 150
+    assert sec.st[vk.S_MERGE_FALLBACK] == 0 and sec.st[vk.S_MERGED] > 200
+    assert np.abs(sec.vortices()[1]).sum() > 0.9 * shed
+
+
+def test_a_bad_hard_rule_raises():
+    with pytest.raises(ValueError, match="hard_rule"):
+        VortexSection(1.0, 0.01, merge=Amalgamation(hard_rule="youngest"))
+
+
+def test_kelvin_holds_through_the_farthest_rules_opposite_sign_merges():
+    """Kelvin (total circulation from the far velocity field zero to 1e-12 of the shed |Gamma|) through
+    the farthest rule's merges, many of them joining vortices of opposite sign (the nearest neighbour
+    of the farthest vortex is often one): the wake's sum |Gamma| falls to a third of what was shed
+    (same-sign merges keep it), and the count stays at the hard one."""
+    sec, shed, worst, counts = _kelvin_run("farthest")
     assert worst < 1e-12
     assert max(counts) <= 160 and min(counts[-50:]) >= 150
     assert np.abs(sec.vortices()[1]).sum() < 0.5 * shed  # opposite-sign merges took place

@@ -331,7 +331,7 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
     HARD_OLDEST, the criterion is waived and an oldest vortex with no same-sign candidate merges with
     the nearest one of either sign (placed at the |G|-weighted centroid); with HARD_FARTHEST the
     criterion always holds and ``_merge_farthest`` brings the count down to the hard count, with
-    HARD_SAME_SIGN ``_merge_farthest_same`` (same-sign merges only while any is possible).
+    HARD_SAME_SIGN the same with same-sign merges only while any is possible.
     Vortices of zero circulation are dropped. Circulation is conserved, and sum G z for same-sign
     merges; the change of the pair impulse is booked as artificial.
 
@@ -407,10 +407,8 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
             break
         n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
         merges += 1
-    if rule == HARD_FARTHEST:
-        n = _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax)
-    elif rule == HARD_SAME_SIGN:
-        n = _merge_farthest_same(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax)
+    if rule != HARD_OLDEST:
+        n = _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax, rule == HARD_SAME_SIGN)
     return n
 
 
@@ -442,19 +440,32 @@ def _merge_pair(z, gam, edge, n, st, i, k, zc, rot, a, rho, zeta_c):
 
 
 @njit(cache=True, fastmath=False)
-def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax):
+def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax, same_sign):
     """Above the hard count: the vortex farthest from the kept region (``_merge_dist``) merges with the
     nearest vortex beyond ``near`` that it may join: any of the opposite sign (at the |G|-weighted
     point: circulation is conserved, the pair's impulse is not, which is why it is done farthest from
     the plate, where a vortex's influence on it is least), one of the same sign only if the merged
     strength stays within the cap ``gmax`` (m^2/s; at the circulation centroid). Up to 8 merges a
-    call. Returns the new count."""
+    call. Returns the new count.
+
+    same_sign (HARD_SAME_SIGN): each merge is first sought among same-sign pairs alone
+    (``_same_sign_pair``), which conserve circulation and sum G z, so the wake's linear impulse (the
+    hover jet's momentum) is kept; only when no same-sign merge is possible (all saturated at the
+    cap) does a merge follow the rule above, counted in ``st[S_MERGE_FALLBACK]``."""
     near = prm[P_MERGE_NEAR]
     rho = prm[P_RHO]
     for _ in range(8):
         if n <= hard:
             break
         protect = n - 4  # the newest vortices of each edge are never merged
+        if same_sign:
+            i, best = _same_sign_pair(z, gam, protect, zc, c, prm, gmax)
+            if i >= 0 and gam[i] == 0.0:
+                n = _drop(z, gam, edge, n, i, st, zeta_c)  # carries no impulse
+                continue
+            if best >= 0:
+                n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
+                continue
         i = -1
         di = -1.0
         for k in range(protect):
@@ -464,6 +475,8 @@ def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax)
                 di = dk
         if i < 0:
             break
+        if same_sign:
+            st[S_MERGE_FALLBACK] += 1
         if gam[i] == 0.0:
             n = _drop(z, gam, edge, n, i, st, zeta_c)  # carries no impulse
             continue
@@ -479,87 +492,68 @@ def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax)
                 best_d = sep
                 best = k
         if best < 0:
+            if same_sign:
+                st[S_MERGE_FALLBACK] -= 1  # nothing merged
             break
         n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
     return n
 
 
 @njit(cache=True, fastmath=False)
-def _merge_farthest_same(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax):
-    """Above the hard count, same-sign merges only: of the vortices beyond ``near`` (the newest four
-    excepted) that still have a same-sign partner under the cap ``gmax`` (m^2/s), the one farthest from
-    the kept region (``_merge_dist``) merges with its nearest such partner at their circulation
-    centroid. A same-sign merge conserves circulation and sum G z, so the wake's linear impulse (the
-    hover jet's momentum) is kept, which the opposite-sign merges of ``_merge_farthest`` destroy. Only
-    when no same-sign merge is possible (all saturated at the cap) does one merge follow
-    ``_merge_farthest`` instead, counted in ``st[S_MERGE_FALLBACK]``, so the count stays bounded.
-    Up to 8 merges a call. Returns the new count."""
+def _same_sign_pair(z, gam, protect, zc, c, prm, gmax):
+    """(i, k) for the same-sign rule: i the vortex farthest from the kept region (beyond ``near``, index
+    below ``protect``) that has a same-sign partner under the cap ``gmax`` (m^2/s), or one of zero
+    circulation (k = -1: to be dropped) if that is farther; k its nearest such partner whose merged
+    vortex stays beyond ``near``; (-1, -1) when there is none, k = -1 when i's partners would all put
+    the merged vortex inside the kept region."""
     near = prm[P_MERGE_NEAR]
-    rho = prm[P_RHO]
-    for _ in range(8):
-        if n <= hard:
-            break
-        protect = n - 4  # the newest vortices of each edge are never merged
-        # the two weakest eligible |G| of each sign (index 0: positive, 1: negative), so that a vortex
-        # knows in O(1) whether any same-sign partner could join it under the cap
-        w1p, w2p, w1n, w2n = math.inf, math.inf, math.inf, math.inf
-        i1p, i1n = -1, -1
-        for k in range(protect):
-            if gam[k] == 0.0 or _merge_dist(z[k], zc, c, prm) < near:
-                continue
-            g = abs(gam[k])
-            if gam[k] > 0.0:
-                if g < w1p:
-                    w2p, w1p, i1p = w1p, g, k
-                elif g < w2p:
-                    w2p = g
-            else:
-                if g < w1n:
-                    w2n, w1n, i1n = w1n, g, k
-                elif g < w2n:
-                    w2n = g
-        i = -1
-        di = -1.0
-        for k in range(protect):
-            dk = _merge_dist(z[k], zc, c, prm)
-            if dk < near or dk <= di:
-                continue
-            if gam[k] == 0.0:
-                i = k  # no circulation: dropped below, carries no impulse
-                di = dk
-                continue
-            if gam[k] > 0.0:
-                w = w2p if k == i1p else w1p
-            else:
-                w = w2n if k == i1n else w1n
-            if abs(gam[k]) + w <= gmax:
-                i = k
-                di = dk
-        if i >= 0 and gam[i] == 0.0:
-            n = _drop(z, gam, edge, n, i, st, zeta_c)
+    # the two weakest eligible |G| of each sign, so that a vortex knows in O(1) whether any
+    # same-sign partner could join it under the cap
+    w1p, w2p, w1n, w2n = math.inf, math.inf, math.inf, math.inf
+    i1p, i1n = -1, -1
+    for k in range(protect):
+        if gam[k] == 0.0 or _merge_dist(z[k], zc, c, prm) < near:
             continue
-        best = -1
-        if i >= 0:
-            best_d = math.inf
-            for k in range(protect):
-                if k == i or gam[k] * gam[i] <= 0.0 or abs(gam[i] + gam[k]) > gmax:
-                    continue
-                if _merge_dist(z[k], zc, c, prm) < near:
-                    continue
-                sep = abs(z[i] - z[k])
-                if sep < best_d and _merge_dist(_merged_position(z[i], gam[i], z[k], gam[k]), zc, c, prm) >= near:
-                    best_d = sep
-                    best = k
-        if best >= 0:
-            n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
+        g = abs(gam[k])
+        if gam[k] > 0.0:
+            if g < w1p:
+                w2p, w1p, i1p = w1p, g, k
+            elif g < w2p:
+                w2p = g
+        elif g < w1n:
+            w2n, w1n, i1n = w1n, g, k
+        elif g < w2n:
+            w2n = g
+    i = -1
+    di = -1.0
+    for k in range(protect):
+        dk = _merge_dist(z[k], zc, c, prm)
+        if dk < near or dk <= di:
             continue
-        m = _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, n - 1, gmax)
-        if m == n:
-            break  # nothing may merge at all
-        st[S_MERGE_FALLBACK] += 1
-        n = m
-    return n
-
+        if gam[k] == 0.0:
+            i = k
+            di = dk
+            continue
+        if gam[k] > 0.0:
+            w = w2p if k == i1p else w1p
+        else:
+            w = w2n if k == i1n else w1n
+        if w < math.inf and abs(gam[k]) + w <= gmax:  # (without a cap gmax is inf too)
+            i = k
+            di = dk
+    best = -1
+    if i >= 0 and gam[i] != 0.0:
+        best_d = math.inf
+        for k in range(protect):
+            if k == i or gam[k] * gam[i] <= 0.0 or abs(gam[i] + gam[k]) > gmax:
+                continue
+            if _merge_dist(z[k], zc, c, prm) < near:
+                continue
+            sep = abs(z[i] - z[k])
+            if sep < best_d and _merge_dist(_merged_position(z[i], gam[i], z[k], gam[k]), zc, c, prm) >= near:
+                best_d = sep
+                best = k
+    return i, best
 
 #: no vortex comes closer to the circle than this (radius / a): the nascent vortices' floor
 NASCENT_MIN_RADIUS = 1.01
