@@ -418,6 +418,19 @@ def test_cli_merge_variant(tmp_path, capsys):
     assert len(members) == 2 and all(r["merge"] == {"hard": 140, "limit": 100} for r in members)
 
 
+def test_cli_merge_variant_with_the_criterion_off_and_the_same_sign_rule(tmp_path, capsys):
+    """--merge-v0 0 leaves every merge to the hard rule, which still merges (in two cycles most of the
+    wake is within the chord of the stroke that is never merged, so the count is not yet at 100)."""
+    assert cli.main(["validate", "hover-wake-ensemble", "--pairs", "2", "--cycles", "2", "--out-dir", str(tmp_path),
+                     "--merge-limit", "100", "--merge-hard", "100", "--merge-v0", "0",
+                     "--merge-hard-rule", "same_sign"]) == 0
+    variant = {"hard": 100, "hard_rule": "same_sign", "limit": 100, "v0": 0.0}
+    members = hwe.load_members(hwe.member_path(tmp_path, "advanced", 2, 150, variant))
+    assert len(members) == 2 and all(r["merge"] == variant and r["settings"]["v0"] == 0.0 for r in members)
+    assert all(r["managed"][3] < r["unmanaged"][3] - 50 for r in members)
+    assert "verdict" in capsys.readouterr().out
+
+
 def test_reuse_comes_from_any_variant_of_the_same_setup_and_model_only(tmp_path):
     """Variant B re-uses the unmanaged runs that variant A stored (no base file), resumes without
     running anything, and ignores records of another model fingerprint and files of another setup

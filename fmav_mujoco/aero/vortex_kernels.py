@@ -475,9 +475,9 @@ def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax,
                 di = dk
         if i < 0:
             break
-        if same_sign:
-            st[S_MERGE_FALLBACK] += 1
         if gam[i] == 0.0:
+            if same_sign:
+                st[S_MERGE_FALLBACK] += 1
             n = _drop(z, gam, edge, n, i, st, zeta_c)  # carries no impulse
             continue
         best = -1
@@ -492,9 +492,9 @@ def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax,
                 best_d = sep
                 best = k
         if best < 0:
-            if same_sign:
-                st[S_MERGE_FALLBACK] -= 1  # nothing merged
             break
+        if same_sign:
+            st[S_MERGE_FALLBACK] += 1
         n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
     return n
 

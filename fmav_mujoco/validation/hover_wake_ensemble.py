@@ -160,6 +160,22 @@ rules, and this one was chosen on what they showed (the per-cycle changes above)
 on them: a pass would need fresh pairs (k >= 714) to confirm it, and the advanced and symmetric
 timings their own looks, before the check's merge could change.
 
+The result (the look at 01:15 UTC: 636 complete pairs, k = 0-635, none diverged; the declaration's
+commit is of 23:20:44 UTC, the runs started at 23:20:52): mean C_L managed 0.2686, unmanaged 0.2769;
+lift -3.01 % +- 1.28 % (95 % -5.53 .. -0.49 %; batch +-1.27 %), drag +0.24 % +- 0.31 %: undecided.
+Over the same 636 pairs the later onset gives -4.29 % +- 1.26 % and the check's merge -4.77 % +-
+1.31 %; the far same-sign managed mean lies above theirs by 1.28 % +- 1.25 % and 1.76 % +- 1.36 % of
+the unmanaged mean (pairwise over k), so the gain is about one SE, not resolved. Cycles 2-5 are the
+same in both runs (correlation 1.00), cycles 6-10 change by -2.6 % +- 2.0 % and 11-20 by -4.5 % +-
+2.2 % (the later onset: -1.3 % and -7.7 %). Read as the mean force vector (after the pairs were
+seen): 95 % ellipse 0.16 .. 1.00 %. A managed run took 19-24 s here (the later onset's 10-16 s);
+members k = 0 and 500, re-run for the count, made no fallback merge (sum |G| at cycle 20: 533 and 560
+u_ref c). So with every merge far out and same-signed, which keeps the wake's impulse, the point
+estimate is a third smaller, within about one SE of the other rules, and the interval still
+excludes 0: the bias does not come from opposite-sign merges nor from merges beside the stroke
+alone, and the delayed timing stays undecided. The variant's records ship as
+``..._merge-hard2000-hard_rulesame_sign-limit2000-v00.0``.
+
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
 -1.29 % +- 1.18 %.
