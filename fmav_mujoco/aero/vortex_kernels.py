@@ -480,17 +480,7 @@ def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax,
                 st[S_MERGE_FALLBACK] += 1
             n = _drop(z, gam, edge, n, i, st, zeta_c)  # carries no impulse
             continue
-        best = -1
-        best_d = math.inf
-        for k in range(protect):
-            if k == i or _merge_dist(z[k], zc, c, prm) < near:
-                continue
-            if gam[k] * gam[i] > 0.0 and abs(gam[i] + gam[k]) > gmax:
-                continue  # a same-sign partner only while the merged vortex stays within the cap
-            sep = abs(z[i] - z[k])
-            if sep < best_d and _merge_dist(_merged_position(z[i], gam[i], z[k], gam[k]), zc, c, prm) >= near:
-                best_d = sep
-                best = k
+        best = _nearest_partner(z, gam, i, protect, zc, c, prm, gmax, False)
         if best < 0:
             break
         if same_sign:
@@ -543,17 +533,32 @@ def _same_sign_pair(z, gam, protect, zc, c, prm, gmax):
             di = dk
     best = -1
     if i >= 0 and gam[i] != 0.0:
-        best_d = math.inf
-        for k in range(protect):
-            if k == i or gam[k] * gam[i] <= 0.0 or abs(gam[i] + gam[k]) > gmax:
-                continue
-            if _merge_dist(z[k], zc, c, prm) < near:
-                continue
-            sep = abs(z[i] - z[k])
-            if sep < best_d and _merge_dist(_merged_position(z[i], gam[i], z[k], gam[k]), zc, c, prm) >= near:
-                best_d = sep
-                best = k
+        best = _nearest_partner(z, gam, i, protect, zc, c, prm, gmax, True)
     return i, best
+
+
+@njit(cache=True, fastmath=False)
+def _nearest_partner(z, gam, i, protect, zc, c, prm, gmax, same_only):
+    """The vortex (index below ``protect``, beyond ``near``) nearest to vortex i that it may join: one
+    of the same sign only while the merged strength stays within the cap ``gmax`` (m^2/s), one of the
+    opposite sign (or none) unless ``same_only``, and only where the merged vortex
+    (``_merged_position``) stays beyond ``near``; -1 if there is none."""
+    near = prm[P_MERGE_NEAR]
+    best = -1
+    best_d = math.inf
+    for k in range(protect):
+        if k == i:
+            continue
+        same = gam[k] * gam[i] > 0.0
+        if (same_only and not same) or (same and abs(gam[i] + gam[k]) > gmax):
+            continue
+        if _merge_dist(z[k], zc, c, prm) < near:
+            continue
+        sep = abs(z[i] - z[k])
+        if sep < best_d and _merge_dist(_merged_position(z[i], gam[i], z[k], gam[k]), zc, c, prm) >= near:
+            best_d = sep
+            best = k
+    return best
 
 #: no vortex comes closer to the circle than this (radius / a): the nascent vortices' floor
 NASCENT_MIN_RADIUS = 1.01
