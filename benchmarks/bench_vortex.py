@@ -74,7 +74,8 @@ def run(quick: bool = False) -> dict[str, float]:
     sx, sy = np.ascontiguousarray(sz.real), np.ascontiguousarray(sz.imag)
     ox, oy = np.zeros(n), np.zeros(n)
     # the fast tier's single-precision pair sums (VortexAero(precision="single"))
-    single = [a.astype(np.float32) for a in (tx, ty, d2, sx, sy, sg)]
+    s2 = np.zeros(2 * n)  # the sources' own cores: none, as for the naive loops (only merged vortices have one)
+    single = [a.astype(np.float32) for a in (tx, ty, d2, sx, sy, sg, s2)]
     ox32, oy32 = np.zeros(n, np.float32), np.zeros(n, np.float32)
     out = np.zeros(n, dtype=np.complex128)
     pairs = n * sz.size
@@ -83,7 +84,7 @@ def run(quick: bool = False) -> dict[str, float]:
     for nt in sorted({1, min(2, threads)}):
         numba.set_num_threads(nt)
         rates[f"blocked kernel, {nt} thread(s)"] = _rate(
-            lambda: vk.pair_sums(tx, ty, d2, sx, sy, sg, n, 2 * n, ox, oy), pairs)
+            lambda: vk.pair_sums(tx, ty, d2, sx, sy, sg, s2, n, 2 * n, ox, oy), pairs)
         rates[f"blocked kernel, float32, {nt} thread(s)"] = _rate(
             lambda: vk.pair_sums(*single, n, 2 * n, ox32, oy32), pairs)
     numba.set_num_threads(threads)

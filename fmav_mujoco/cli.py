@@ -110,7 +110,8 @@ def cmd_trim(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     merge = {name: value for name, value in (("limit", args.merge_limit), ("hard", args.merge_hard),
                                              ("near", args.merge_near), ("gamma_max", args.merge_gamma_max),
-                                             ("hard_rule", args.merge_hard_rule), ("v0", args.merge_v0))
+                                             ("hard_rule", args.merge_hard_rule), ("v0", args.merge_v0),
+                                             ("core_growth", True if args.merge_core_growth else None))
              if value is not None}
     if args.suite != "hover-wake-ensemble" and merge:
         raise ValueError(f"--merge-* options apply to the hover-wake-ensemble suite only, not to {args.suite!r}")
@@ -311,6 +312,8 @@ def build_parser() -> argparse.ArgumentParser:
                              ("v0", float, "tolerance of Spalart's criterion (0: merges above the hard count only)")):
         v.add_argument(f"--merge-{name}", type=kind, default=None, help=f"hover-wake-ensemble: merge variant, "
                        f"{what} (default: the check's); re-uses the stored unmanaged runs")
+    v.add_argument("--merge-core-growth", action="store_true", help="hover-wake-ensemble: merge variant, a merged "
+                   "vortex takes the spread of what it absorbed as its core (Amalgamation.core_growth)")
     v.set_defaults(func=cmd_validate)
     x = sub.add_parser("experiment", help="scripted experiments")
     x.add_argument("name", choices=["inertia-vs-aero"], help="inertia-vs-aero: the seed's Figure 6")

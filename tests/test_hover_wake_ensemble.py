@@ -363,10 +363,24 @@ def test_the_criterion_tolerance_is_a_variant_only_where_it_differs_from_the_ama
         "hover_wake_ensemble_delayed_20cycles_150steps_merge-hard2000-hard_rulesame_sign-limit2000-v00.0.jsonl"
 
 
+def test_core_growth_is_a_variant_only_where_it_is_on():
+    """core_growth joined the variable settings after the stored records: off, it leaves the check's
+    merge (and every stored variant) as it was; on, it names its own file."""
+    from fmav_mujoco.aero.vortex2d import Amalgamation
+
+    assert hwe.merge_variant({"core_growth": Amalgamation.core_growth}) == ()
+    v = hwe.merge_variant({"v0": 0, "hard_rule": "same_sign", "limit": 2000, "hard": 2000, "core_growth": True})
+    assert v == (("core_growth", True), ("hard", 2000), ("hard_rule", "same_sign"), ("limit", 2000), ("v0", 0.0))
+    assert hwe.merge_settings(v)["core_growth"] is True and "core_growth" not in hwe.merge_settings()
+    assert hwe.member_path("d", "delayed", 20, 150, dict(v)).name == ("hover_wake_ensemble_delayed_20cycles_150steps"
+                                                                       "_merge-core_growthTrue-hard2000-hard_rule"
+                                                                       "same_sign-limit2000-v00.0.jsonl")
+
+
 @pytest.mark.parametrize("merge", [{"window": 5}, {"limit": 0}, {"limit": 2.5}, {"hard": 100}, {"near": -1.0},
                                    {"near": math.nan}, {"gamma_max": 0.0}, {"gamma_max": math.nan},
                                    {"hard_rule": "youngest"}, {"gamma_max": "0.5"}, {"v0": -1e-3},
-                                   {"v0": math.inf}, {"v0": "0"}])
+                                   {"v0": math.inf}, {"v0": "0"}, {"core_growth": 1}, {"core_growth": "yes"}])
 def test_bad_merge_variants_raise(tmp_path, merge):
     with pytest.raises(ValueError):
         hwe.run_ensemble(tmp_path, n_pairs=2, cycles=2, steps_per_cycle=40, merge=merge)
@@ -428,6 +442,20 @@ def test_cli_merge_variant_with_the_criterion_off_and_the_same_sign_rule(tmp_pat
     members = hwe.load_members(hwe.member_path(tmp_path, "advanced", 2, 150, variant))
     assert len(members) == 2 and all(r["merge"] == variant and r["settings"]["v0"] == 0.0 for r in members)
     assert all(r["managed"][3] < r["unmanaged"][3] - 50 for r in members)
+    assert "verdict" in capsys.readouterr().out
+
+
+def test_cli_merge_variant_with_core_growth(tmp_path, capsys):
+    """--merge-core-growth runs the managed runs with growing cores: its members differ from the same
+    variant's without it (the merges start within the two cycles) and say so in their settings."""
+    args = ["validate", "hover-wake-ensemble", "--pairs", "2", "--cycles", "2", "--out-dir", str(tmp_path),
+            "--merge-limit", "100", "--merge-hard", "100", "--merge-v0", "0", "--merge-hard-rule", "same_sign"]
+    assert cli.main(args) == 0 and cli.main([*args, "--merge-core-growth"]) == 0
+    variant = {"hard": 100, "hard_rule": "same_sign", "limit": 100, "v0": 0.0}
+    plain = hwe.load_members(hwe.member_path(tmp_path, "advanced", 2, 150, variant))
+    grown = hwe.load_members(hwe.member_path(tmp_path, "advanced", 2, 150, {**variant, "core_growth": True}))
+    assert len(plain) == len(grown) == 2 and grown[0]["settings"]["core_growth"] is True
+    assert grown[0]["managed"] != plain[0]["managed"] and grown[0]["unmanaged"] == plain[0]["unmanaged"]
     assert "verdict" in capsys.readouterr().out
 
 

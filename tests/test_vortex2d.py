@@ -311,7 +311,8 @@ def test_single_precision_pair_sums_match_double():
     zeta = 0.25 * (1.05 + rng.exponential(2.0, n)) * np.exp(1j * rng.uniform(0, 2 * np.pi, n))
     src = np.concatenate([zeta, 0.0625 / zeta.conj()])
     gam = rng.normal(0.0, 0.01, n)
-    cols = [zeta.real, zeta.imag, np.full(n, 0.00625**2), src.real, src.imag, np.concatenate([gam, -gam])]
+    cols = [zeta.real, zeta.imag, np.full(n, 0.00625**2), src.real, src.imag, np.concatenate([gam, -gam]),
+            np.zeros(2 * n)]
     out = {}
     for dtype in (np.float64, np.float32):
         args = [np.ascontiguousarray(c, dtype=dtype) for c in cols]
@@ -488,7 +489,7 @@ def _far_merge(gam_far: float, gam_nbr: float, gamma_max: float, n_extra: int = 
     zc, rot, a = 0.0j, 1.0 + 0.0j, 0.25 * C
     zeta_c = np.array([vk.to_circle(zk, a) for zk in z])
     z0, g0 = z.copy(), gam.copy()
-    n_new = vk._merge_old(z, gam, np.zeros(n, dtype=np.int8), n, st, zc, rot, a, C, sec.params, zeta_c)
+    n_new = vk._merge_old(z, gam, np.zeros(n, dtype=np.int8), np.zeros(n), n, st, zc, rot, a, C, sec.params, zeta_c)
     return z0, g0, z[:n_new].copy(), gam[:n_new].copy(), hard
 
 

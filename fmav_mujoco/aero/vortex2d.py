@@ -100,6 +100,12 @@ class Amalgamation:
     merge conserves the wake's linear impulse (sum G z); only when no same-sign merge is left (the
     wake saturated at the cap, sum |G| / gamma_max above the hard count) does a merge follow
     "farthest", counted in ``st[S_MERGE_FALLBACK]``.
+
+    core_growth: a merged vortex takes as its own core radius the circulation-weighted spread (about
+    the merged point) of the vortices it absorbed, their own cores included, instead of staying a
+    point of the shed vortices' core (``VortexSection.core``). A pair's squared core is then the
+    section's core squared plus both vortices' own (symmetric, so a pair still conserves its
+    impulse). Off by default; with it off the runs are bit for bit those without it.
     """
 
     limit: int = 200
@@ -111,6 +117,7 @@ class Amalgamation:
     sweep: tuple[float, float, float, float] | None = None
     gamma_max: float = math.inf
     hard_rule: str = "oldest"
+    core_growth: bool = False
 
 
 #: pair-sum precision -> dtype of the float scratch the sums run in (see ``VortexSection``)
@@ -310,6 +317,7 @@ class VortexSection:
             p[vk.P_SWEEP_X0], p[vk.P_SWEEP_Y0], p[vk.P_SWEEP_X1], p[vk.P_SWEEP_Y1] = m.sweep
         p[vk.P_MERGE_GMAX] = m.gamma_max if math.isfinite(m.gamma_max) else 0.0  # 0: no cap
         p[vk.P_MERGE_HARD_RULE] = HARD_RULES[m.hard_rule]
+        p[vk.P_MERGE_CORE] = 1.0 if m.core_growth else 0.0
         p[vk.P_VMAX] = vmax_factor * u_ref
         p[vk.P_TE_SHED] = 1.0 if te_shedding else 0.0
         p[vk.P_CAPTURE] = 1.0 if capture else 0.0
@@ -327,15 +335,16 @@ class VortexSection:
         self.z = np.zeros(capacity, dtype=np.complex128)
         self.gam = np.zeros(capacity)
         self.edge = np.zeros(capacity, dtype=np.int8)
+        self.core2 = np.zeros(capacity)
         self.work = np.zeros((5, capacity), dtype=np.complex128)
-        self.rbuf = np.zeros((8, 2 * capacity), dtype=PRECISIONS[self.precision])
+        self.rbuf = np.zeros((9, 2 * capacity), dtype=PRECISIONS[self.precision])
         self.taken = np.zeros(capacity, dtype=np.int8)
 
     def _grow(self) -> None:
         n = self.n
-        z, gam, edge = self.z[:n].copy(), self.gam[:n].copy(), self.edge[:n].copy()
+        z, gam, edge, core2 = self.z[:n].copy(), self.gam[:n].copy(), self.edge[:n].copy(), self.core2[:n].copy()
         self._alloc(2 * self.z.size)
-        self.z[:n], self.gam[:n], self.edge[:n] = z, gam, edge
+        self.z[:n], self.gam[:n], self.edge[:n], self.core2[:n] = z, gam, edge, core2
 
     # ------------------------------------------------------------------------------------------
     def start(self, state: PlateState, t0: float = 0.0) -> None:
@@ -348,7 +357,8 @@ class VortexSection:
         self.time = float(t0)
         self.steps = 0
         row = np.zeros(vk.N_OUT)
-        vk.section_start(self.params, self.st, self.z, self.gam, self.edge, self._kin, self.dt, self.taken, row)
+        vk.section_start(self.params, self.st, self.z, self.gam, self.edge, self.core2, self._kin, self.dt, self.taken,
+                         row)
         if row[vk.O_ERR] != vk.ERR_NONE:
             raise SimulationDiverged(f"{self.label}: a singular shedding system at the start")
 
@@ -362,8 +372,8 @@ class VortexSection:
         while self.n + 2 * int(self.params[vk.P_SUB_MAX]) + 2 > self.z.size:
             self._grow()
         row = np.zeros(vk.N_OUT)
-        vk.section_step(self.params, self.st, self.z, self.gam, self.edge, self._kin, kin1, self.dt, self.work,
-                        self.rbuf, self.taken, row)
+        vk.section_step(self.params, self.st, self.z, self.gam, self.edge, self.core2, self._kin, kin1, self.dt,
+                        self.work, self.rbuf, self.taken, row)
         err = int(row[vk.O_ERR])
         if err != vk.ERR_NONE:
             what = {vk.ERR_NONFINITE: "non-finite values", vk.ERR_RUNAWAY: "a runaway vortex velocity",
@@ -395,6 +405,11 @@ class VortexSection:
         """Copies of (positions complex m, strengths m^2/s, edge 0 = trailing / 1 = leading)."""
         n = self.n
         return self.z[:n].copy(), self.gam[:n].copy(), self.edge[:n].copy()
+
+    def vortex_cores(self) -> np.ndarray:
+        """Each free vortex's own core radius, m (0 as shed; see ``Amalgamation.core_growth``), in the
+        order of :meth:`vortices`."""
+        return np.sqrt(self.core2[:self.n])
 
     def field_velocity(self, points) -> np.ndarray:
         """Absolute velocity (complex, m/s) at inertial points off the plate, for the current state."""

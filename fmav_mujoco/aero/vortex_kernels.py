@@ -7,8 +7,10 @@ circulation positive counter-clockwise. Every free vortex has its circle-theorem
 circulation is minus the sum of the free ones and Kelvin's theorem holds identically.
 
 A section's free vortices live in flat arrays (``z`` complex positions, ``gam`` strengths, ``edge``
-0 = trailing, 1 = leading; index order = age). Scalars travel in small float arrays (layouts below),
-so one call advances one section through one time step, sub-steps included, without allocating.
+0 = trailing, 1 = leading, ``core2`` the square of a vortex's own core radius in m^2, 0 as shed and
+grown only by merges with ``Amalgamation.core_growth``; index order = age). Scalars travel in small
+float arrays (layouts below), so one call advances one section through one time step, sub-steps
+included, without allocating.
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ P_TE_SHED, P_CAPTURE, P_MERGE_NEAR, P_DECAY, P_DROP, P_NASCENT_ANGLE, P_WALL_COR
 P_SWEEP_ON, P_SWEEP_X0, P_SWEEP_Y0, P_SWEEP_X1, P_SWEEP_Y1, P_MERGE_GMAX = 24, 25, 26, 27, 28, 29
 P_LAG = 30  # orbit lag tau of the Euler scheme, s (see _section_step)
 P_MERGE_HARD_RULE = 31  # which vortex merges above the hard count (HARD_OLDEST, ...; see _merge_old)
-N_PARAMS = 32
+P_MERGE_CORE = 32  # 1: a merged vortex takes the spread of what it absorbed as its core (see _merge_pair)
+N_PARAMS = 33
 HARD_OLDEST, HARD_FARTHEST, HARD_SAME_SIGN = 0, 1, 2
 LEV_ALWAYS, LEV_LESP, LEV_NEVER = 0, 1, 2
 SCHEME_EULER, SCHEME_RK2 = 0, 1
@@ -123,8 +126,11 @@ PAIR_BLOCK = 256
 PARALLEL_MIN_TARGETS = 512
 
 
-def _pair_sums(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y):
-    """out_x + i out_y = sum_k sg_k conj(t_j - s_k) / (|t_j - s_k|^2 + d2_j) for every target j.
+def _pair_sums(tx, ty, d2, sx, sy, sg, s2, n_t, n_s, out_x, out_y):
+    """out_x + i out_y = sum_k sg_k conj(t_j - s_k) / (|t_j - s_k|^2 + d2_j + s2_k) for every target j.
+
+    d2: the targets' squared cores, s2: the sources' own (zero for every vortex as shed, and then
+    the sums are bit for bit those without the term: x + 0.0 == x).
 
     The arithmetic runs in the inputs' precision (float64, or float32 for the fast tier: packed
     single-precision division has twice the lanes and a shorter latency; 2.4-3.3x the pair rate here).
@@ -153,10 +159,11 @@ def _pair_sums(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y):
             xk = sx[k]
             yk = sy[k]
             gk = sg[k]
+            ck = s2[k]
             for j in range(m):
                 dx = lx[j] - xk
                 dy = ly[j] - yk
-                f = gk / (dx * dx + dy * dy + ld[j])
+                f = gk / (dx * dx + dy * dy + ld[j] + ck)
                 ax[j] += f * dx
                 ay[j] -= f * dy
         for j in range(m):
@@ -189,32 +196,36 @@ pair_sums_serial = njit(cache=True, fastmath=False, error_model="numpy")(_varian
 
 
 @njit(cache=True, fastmath=False)
-def pair_sums_auto(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y):
+def pair_sums_auto(tx, ty, d2, sx, sy, sg, s2, n_t, n_s, out_x, out_y):
     """The pair kernel on all cores for large sections, on one for small ones."""
     if n_t >= PARALLEL_MIN_TARGETS:
-        pair_sums(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y)
+        pair_sums(tx, ty, d2, sx, sy, sg, s2, n_t, n_s, out_x, out_y)
     else:
-        pair_sums_serial(tx, ty, d2, sx, sy, sg, n_t, n_s, out_x, out_y)
+        pair_sums_serial(tx, ty, d2, sx, sy, sg, s2, n_t, n_s, out_x, out_y)
 
 
 pair_kernel = velocities = None  # bound per compiled variant by _variant (see below)
 
 
-def _induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, wall_core, vel, zeta, img, rbuf, cached):
+def _induced_velocities(z, gam, core2, n, zc, rot, a, vn, om, delta, eps_z, wall_core, vel, zeta, img, rbuf,
+                        cached):
     """Inertial velocity (complex) of every free vortex: plate motion, all other vortices, all images.
 
     Desingularised in the circle plane (vortices and images alike, core delta mapped by 1/|z'| at the
     target, and at most wall_core times the target's distance from the circle when wall_core > 0),
-    with the Routh correction for the map and a regularised 1/z'. zeta, img: complex scratch
-    (>= n); rbuf: float scratch (8, >= 2n), float64 or float32 (the pair sums then run in single
-    precision; everything else stays double). Compiled as ``induced_velocities`` (pair kernel on all
+    plus the vortices' own cores (core2, m^2; zero as shed): a pair's squared core is the target's
+    delta^2 plus both vortices' own, so the interaction stays symmetric (each own core mapped by
+    1/|z'| at its vortex, by the inversion's a^2/|zeta|^2 more for its image, and kept off the circle
+    as delta is); with the Routh correction for the map and a regularised 1/z'. zeta, img: complex
+    scratch (>= n); rbuf: float scratch (9, >= 2n), float64 or float32 (the pair sums then run in
+    single precision; everything else stays double). Compiled as ``induced_velocities`` (pair kernel on all
     cores for large sections) and ``induced_velocities_serial`` (for callers parallel over strips).
     cached: zeta already holds the circle-plane points of z at this plate state (else they are
     computed into it).
     """
     conj_rot = rot.conjugate()
     a2 = a * a
-    tx, ty, d2, sx, sy, sg, ox, oy = rbuf[0], rbuf[1], rbuf[2], rbuf[3], rbuf[4], rbuf[5], rbuf[6], rbuf[7]
+    tx, ty, d2, sx, sy, sg, ox, oy, s2 = rbuf[0], rbuf[1], rbuf[2], rbuf[3], rbuf[4], rbuf[5], rbuf[6], rbuf[7], rbuf[8]
     for k in range(n):
         if cached:
             zk = zeta[k]
@@ -226,18 +237,25 @@ def _induced_velocities(z, gam, n, zc, rot, a, vn, om, delta, eps_z, wall_core, 
         inv = zk.conjugate() / r2
         zp = 1.0 - a2 * inv * inv
         dz = delta / max(abs(zp), 1e-12)
+        own = 0.0
+        if core2[k] > 0.0:
+            own = math.sqrt(core2[k]) / max(abs(zp), 1e-12)
         if wall_core > 0.0:
             dz = min(dz, wall_core * (math.sqrt(r2) - a))
+            own = min(own, wall_core * (math.sqrt(r2) - a))
+        own2 = own * own
         tx[k] = zk.real
         ty[k] = zk.imag
-        d2[k] = dz * dz
+        d2[k] = dz * dz + own2
         sx[k] = zk.real
         sy[k] = zk.imag
         sg[k] = gam[k]
+        s2[k] = own2
         sx[n + k] = img[k].real
         sy[n + k] = img[k].imag
         sg[n + k] = -gam[k]
-    pair_kernel(tx, ty, d2, sx, sy, sg, n, 2 * n, ox, oy)
+        s2[n + k] = own2 * (a2 / r2) ** 2
+    pair_kernel(tx, ty, d2, sx, sy, sg, s2, n, 2 * n, ox, oy)
     for j in range(n):
         zj = zeta[j]
         inv = zj.conjugate() / (zj.real * zj.real + zj.imag * zj.imag)  # 1 / zeta, one real division
@@ -260,11 +278,12 @@ induced_velocities_serial = njit(cache=True, fastmath=False)(
 
 
 @njit(cache=True, fastmath=False)
-def _remove(z, gam, edge, n, i, zeta_c):
+def _remove(z, gam, edge, core2, n, i, zeta_c):
     for k in range(i, n - 1):
         z[k] = z[k + 1]
         gam[k] = gam[k + 1]
         edge[k] = edge[k + 1]
+        core2[k] = core2[k + 1]
         zeta_c[k] = zeta_c[k + 1]
     return n - 1
 
@@ -280,10 +299,10 @@ def _map_all(z, n, zc, rot, a, zeta_c):
 
 
 @njit(cache=True, fastmath=False)
-def _drop(z, gam, edge, n, i, st, zeta_c):
+def _drop(z, gam, edge, core2, n, i, st, zeta_c):
     """Remove vortex i, keep the sheets' last-vortex indices pointing at the same vortices, count it
     (merged/captured/dropped); returns the new count."""
-    n = _remove(z, gam, edge, n, i, zeta_c)
+    n = _remove(z, gam, edge, core2, n, i, zeta_c)
     for idx in (S_LAST_TE, S_LAST_LE):
         if st[idx] > i:
             st[idx] -= 1
@@ -321,7 +340,7 @@ def _merge_dist(zk, zc, c, prm):
 
 
 @njit(cache=True, fastmath=False)
-def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
+def _merge_old(z, gam, edge, core2, n, st, zc, rot, a, c, prm, zeta_c):
     """Spalart (1988) amalgamation of the oldest vortices; returns the new count.
 
     The oldest vortex at least ``near`` chords from the plate merges into the same-sign vortex
@@ -353,6 +372,7 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
     # partner (a saturated one, say) to the next one; else it stops there (Spalart's oldest first)
     skip_on = prm[P_SWEEP_ON] != 0.0 or prm[P_MERGE_GMAX] > 0.0
     rule = int(prm[P_MERGE_HARD_RULE])
+    grow = prm[P_MERGE_CORE] != 0.0
     start = 0
     merges = 0
     while n > limit and merges < 8:
@@ -370,7 +390,7 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
             break
         if gam[i] == 0.0:
             # a vortex without circulation (shed while the plate was at rest) carries no impulse
-            n = _drop(z, gam, edge, n, i, st, zeta_c)
+            n = _drop(z, gam, edge, core2, n, i, st, zeta_c)
             merges += 1
             continue
         best = -1
@@ -405,17 +425,24 @@ def _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c):
                 start = i + 1
                 continue
             break
-        n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
+        n = _merge_pair(z, gam, edge, core2, n, st, i, best, zc, rot, a, rho, zeta_c, grow)
         merges += 1
     if rule != HARD_OLDEST:
-        n = _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax, rule == HARD_SAME_SIGN)
+        n = _merge_farthest(z, gam, edge, core2, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax,
+                            rule == HARD_SAME_SIGN)
     return n
 
 
 @njit(cache=True, fastmath=False)
-def _merge_pair(z, gam, edge, n, st, i, k, zc, rot, a, rho, zeta_c):
+def _merge_pair(z, gam, edge, core2, n, st, i, k, zc, rot, a, rho, zeta_c, grow):
     """Merge vortex i into vortex k (at ``_merged_position``), book the change of the pair impulse
-    as artificial, drop i; returns the new count."""
+    as artificial, drop i; returns the new count.
+
+    grow: the merged vortex's own core (core2, m^2) becomes the spread of the two about the merged
+    point, w_i s_i^2 + w_k s_k^2 + w_i w_k |z_i - z_k|^2 with the weights w = G / (G_i + G_k) (|G|
+    for opposite signs): the circulation-weighted second moment of the vorticity it replaces, which
+    a point merge would drop. A clump of many merged vortices then keeps the size of the patch it
+    stands for instead of acting on its neighbours as a point of the shed vortices' core."""
     conj_rot = rot.conjugate()
     zi_h = (z[i] - zc) * conj_rot
     zk_h = (z[k] - zc) * conj_rot
@@ -425,6 +452,12 @@ def _merge_pair(z, gam, edge, n, st, i, k, zc, rot, a, rho, zeta_c):
     before_pi = gam[i] * pair_angular(zi_c, zi_h, a) + gam[k] * pair_angular(zk_c, zk_h, a)
     g = gam[i] + gam[k]
     znew = _merged_position(z[i], gam[i], z[k], gam[k])
+    if grow:
+        wi, wk = abs(gam[i]), abs(gam[k])
+        if wi + wk > 0.0:
+            wi, wk = wi / (wi + wk), wk / (wi + wk)
+            sep = z[i] - z[k]
+            core2[k] = wi * core2[i] + wk * core2[k] + wi * wk * (sep.real * sep.real + sep.imag * sep.imag)
     zn_h = (znew - zc) * conj_rot
     zn_c = to_circle(zn_h, a)
     after = g * pair_impulse(zn_c, a)
@@ -436,11 +469,11 @@ def _merge_pair(z, gam, edge, n, st, i, k, zc, rot, a, rho, zeta_c):
     z[k] = znew
     gam[k] = g
     zeta_c[k] = zn_c
-    return _drop(z, gam, edge, n, i, st, zeta_c)
+    return _drop(z, gam, edge, core2, n, i, st, zeta_c)
 
 
 @njit(cache=True, fastmath=False)
-def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax, same_sign):
+def _merge_farthest(z, gam, edge, core2, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax, same_sign):
     """Above the hard count: the vortex farthest from the kept region (``_merge_dist``) merges with the
     nearest vortex beyond ``near`` that it may join: any of the opposite sign (at the |G|-weighted
     point: circulation is conserved, the pair's impulse is not, which is why it is done farthest from
@@ -454,6 +487,7 @@ def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax,
     cap) does a merge follow the rule above, counted in ``st[S_MERGE_FALLBACK]``."""
     near = prm[P_MERGE_NEAR]
     rho = prm[P_RHO]
+    grow = prm[P_MERGE_CORE] != 0.0
     for _ in range(8):
         if n <= hard:
             break
@@ -461,10 +495,10 @@ def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax,
         if same_sign:
             i, best = _same_sign_pair(z, gam, protect, zc, c, prm, gmax)
             if i >= 0 and gam[i] == 0.0:
-                n = _drop(z, gam, edge, n, i, st, zeta_c)  # carries no impulse
+                n = _drop(z, gam, edge, core2, n, i, st, zeta_c)  # carries no impulse
                 continue
             if best >= 0:
-                n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
+                n = _merge_pair(z, gam, edge, core2, n, st, i, best, zc, rot, a, rho, zeta_c, grow)
                 continue
         i = -1
         di = -1.0
@@ -478,14 +512,14 @@ def _merge_farthest(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c, hard, gmax,
         if gam[i] == 0.0:
             if same_sign:
                 st[S_MERGE_FALLBACK] += 1
-            n = _drop(z, gam, edge, n, i, st, zeta_c)  # carries no impulse
+            n = _drop(z, gam, edge, core2, n, i, st, zeta_c)  # carries no impulse
             continue
         best = _nearest_partner(z, gam, i, protect, zc, c, prm, gmax, False)
         if best < 0:
             break
         if same_sign:
             st[S_MERGE_FALLBACK] += 1
-        n = _merge_pair(z, gam, edge, n, st, i, best, zc, rot, a, rho, zeta_c)
+        n = _merge_pair(z, gam, edge, core2, n, st, i, best, zc, rot, a, rho, zeta_c, grow)
     return n
 
 
@@ -660,7 +694,7 @@ def _nascent_in_cone(zeta, edge_x, a, max_angle):
 
 
 @njit(cache=True, fastmath=False)
-def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken, zeta_c):
+def _shed(z, gam, edge, core2, n, st, prm, zc, th, zcd, thd, dt, out_row, taken, zeta_c):
     """Place and solve the nascent vortices at the current plate state; returns the new count (or -1).
 
     With trailing-edge shedding off (pure potential flow, no wake) nothing is shed at all.
@@ -762,7 +796,7 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken, zeta_c
                     g_te += gam[k]
                 else:
                     g_le += gam[k]
-                n = _drop(z, gam, edge, n, k, st, zeta_c)
+                n = _drop(z, gam, edge, core2, n, k, st, zeta_c)
                 if last_te > k:
                     last_te -= 1
                 if last_le > k:
@@ -772,6 +806,7 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken, zeta_c
     zeta_c[n] = to_circle((p_te - zc) * conj_rot, a)
     gam[n] = g_te
     edge[n] = 0
+    core2[n] = 0.0
     st[S_LAST_TE] = n
     n += 1
     if shed_le:
@@ -779,6 +814,7 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken, zeta_c
         zeta_c[n] = to_circle((p_le - zc) * conj_rot, a)
         gam[n] = g_le
         edge[n] = 1
+        core2[n] = 0.0
         st[S_LAST_LE] = n
         n += 1
     else:
@@ -788,7 +824,7 @@ def _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, dt, out_row, taken, zeta_c
 
 
 @njit(cache=True, fastmath=False)
-def _decay(z, gam, edge, n, st, zc, rot, a, c, rho, factor, drop, near, zeta_c):
+def _decay(z, gam, edge, core2, n, st, zc, rot, a, c, rho, factor, drop, near, zeta_c):
     """Quasi-3-D wake decay: every free vortex at least ``near`` chords from the plate (and not the
     newest of its sheet) loses strength by ``factor``
     (its vorticity leaves the strip's plane through the 3-D wake); vortices weaker than ``drop`` are
@@ -811,7 +847,7 @@ def _decay(z, gam, edge, n, st, zc, rot, a, c, rho, factor, drop, near, zeta_c):
             jump += -1j * rho * rot * dg * pair_impulse(zeta, a)
             jump_pi += rho * dg * pair_angular(zeta, zh, a)
             if abs(g_new) < drop:
-                n = _drop(z, gam, edge, n, k, st, zeta_c)
+                n = _drop(z, gam, edge, core2, n, k, st, zeta_c)
                 if last_te > k:
                     last_te -= 1
                 if last_le > k:
@@ -857,7 +893,7 @@ def _plate_at(kin0, kin1, f):
 
 
 @njit(cache=True, fastmath=False)
-def _shed_at(prm, st, z, gam, edge, n, zc, th, zcd, thd, rot, h, out_row, taken, zeta_c):
+def _shed_at(prm, st, z, gam, edge, core2, n, zc, th, zcd, thd, rot, h, out_row, taken, zeta_c):
     """Guard, shed and merge at one plate state; returns (n, P_circ, P_nc, Pi_circ, Pi_nc, artificial
     impulse, artificial angular impulse), n < 0 on failure. zeta_c: the circle-plane cache, valid
     for this plate state on entry and kept so on exit."""
@@ -868,12 +904,12 @@ def _shed_at(prm, st, z, gam, edge, n, zc, th, zcd, thd, rot, h, out_row, taken,
     st[S_ART_IM] = 0.0
     st[S_ART_PI] = 0.0
     _guard(z, gam, n, st, zc, rot, a, rho, prm[P_GUARD], int(st[S_LAST_TE]), int(st[S_LAST_LE]), zeta_c)
-    n = _shed(z, gam, edge, n, st, prm, zc, th, zcd, thd, h, out_row, taken, zeta_c)
+    n = _shed(z, gam, edge, core2, n, st, prm, zc, th, zcd, thd, h, out_row, taken, zeta_c)
     if n < 0:
         return n, 0j, 0j, 0.0, 0.0, 0j, 0.0
     if n > int(prm[P_MERGE_LIMIT]):
         n_before = n
-        n = _merge_old(z, gam, edge, n, st, zc, rot, a, c, prm, zeta_c)
+        n = _merge_old(z, gam, edge, core2, n, st, zc, rot, a, c, prm, zeta_c)
         if n != n_before:  # a merged vortex may sit at a centroid close to the plate
             _guard(z, gam, n, st, zc, rot, a, rho, prm[P_GUARD], int(st[S_LAST_TE]), int(st[S_LAST_LE]), zeta_c)
     vb = zcd * rot.conjugate()
@@ -894,7 +930,7 @@ def _store_impulse(st, pc, pnc, pic, pinc, n):
 
 
 @njit(cache=True, fastmath=False)
-def section_start(prm, st, z, gam, edge, kin0, dt, taken, out_row):
+def section_start(prm, st, z, gam, edge, core2, kin0, dt, taken, out_row):
     """Fluid at rest, plate at kin0: shed the first vortices (Kutta at t0) and record the impulse.
 
     The impulse jump from rest (the delta-function force of an impulsive start) is not reported."""
@@ -902,14 +938,14 @@ def section_start(prm, st, z, gam, edge, kin0, dt, taken, out_row):
         out_row[k] = 0.0
     zc, th, zcd, thd, rot = _plate_at(kin0, kin0, 0.0)
     zeta_c = np.empty(4, dtype=np.complex128)  # no vortices yet: room for the first nascent pair
-    n, pc, pnc, pic, pinc, art, art_pi = _shed_at(prm, st, z, gam, edge, 0, zc, th, zcd, thd, rot, dt, out_row,
-                                                  taken, zeta_c)
+    n, pc, pnc, pic, pinc, art, art_pi = _shed_at(prm, st, z, gam, edge, core2, 0, zc, th, zcd, thd, rot, dt,
+                                                  out_row, taken, zeta_c)
     if n < 0:
         return
     _store_impulse(st, pc, pnc, pic, pinc, n)
 
 
-def _section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_row):
+def _section_step(prm, st, z, gam, edge, core2, kin0, kin1, dt, work, rbuf, taken, out_row):
     """Advance one section by one step of dt from plate state kin0 (at t) to kin1 (at t + dt).
 
     kin = [Re zc, Im zc, th, Re zcdot, Im zcdot, thdot] (m, rad, m/s, rad/s). Sub-steps: the plate's
@@ -919,7 +955,7 @@ def _section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_
     edges with the Kutta conditions at its end state and books the fluid impulse there, so the
     reported force is -(P(t + dt) - P(t) - artificial jumps) / dt at t + dt/2. Writes forces
     (inertial, per unit span), moments about mid-chord (CCW), bound circulation, LESP and
-    diagnostics into out_row. work: complex scratch (5, capacity); rbuf: float scratch (8, 2 capacity).
+    diagnostics into out_row. work: complex scratch (5, capacity); rbuf: float scratch (9, 2 capacity).
     """
     vel, z_old, vel2, zeta_s, img_s = work[0], work[1], work[2], work[3], work[4]
     for k in range(N_OUT):
@@ -965,14 +1001,14 @@ def _section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_
             z_old[k] = z[k]
         vb = zcd * rot.conjugate()
         # after the first sub-step zeta_s holds the circle-plane points at this state (the last one's end)
-        velocities(z, gam, n, zc, rot, a, vb.imag, thd, delta, eps_z, prm[P_WALL_CORE], vel, zeta_s, img_s, rbuf,
-                   sub > 0)
+        velocities(z, gam, core2, n, zc, rot, a, vb.imag, thd, delta, eps_z, prm[P_WALL_CORE], vel, zeta_s, img_s,
+                   rbuf, sub > 0)
         if rk2 or lagged:
             for k in range(n):
                 z[k] = z_old[k] + h * vel[k]
             vb1 = zcd1 * rot1.conjugate()
-            velocities(z, gam, n, zc1, rot1, a, vb1.imag, thd1, delta, eps_z, prm[P_WALL_CORE], vel2, zeta_s, img_s,
-                       rbuf, False)
+            velocities(z, gam, core2, n, zc1, rot1, a, vb1.imag, thd1, delta, eps_z, prm[P_WALL_CORE], vel2, zeta_s,
+                       img_s, rbuf, False)
             if lagged:
                 # z += h (u - (tau/2) Du/Dt), Du/Dt = (u1 - u0) / h: Heun's weights shifted by tau / 2h;
                 # at h = tau the weights are 1, 0 (forward Euler), as tau -> 0 they are Heun's. The
@@ -999,13 +1035,13 @@ def _section_step(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, out_
         jump, jump_pi = _crossing_reflect(z_old, z, gam, n, zc, rot, zc1, rot1, c, a, rho, st)
         _map_all(z, n, zc1, rot1, a, zeta_s)
         if prm[P_DECAY] > 0.0:
-            n, dj, djp = _decay(z, gam, edge, n, st, zc1, rot1, a, c, rho, math.exp(-h / prm[P_DECAY]),
+            n, dj, djp = _decay(z, gam, edge, core2, n, st, zc1, rot1, a, c, rho, math.exp(-h / prm[P_DECAY]),
                                 prm[P_DROP] * prm[P_U_REF] * c, prm[P_MERGE_NEAR], zeta_s)
             jump += dj
             jump_pi += djp
         # shed at the end state; book the impulse there
-        n, pc1, pnc1, pic1, pinc1, art1, art_pi1 = _shed_at(prm, st, z, gam, edge, n, zc1, th1, zcd1, thd1, rot1,
-                                                             h, out_row, taken, zeta_s)
+        n, pc1, pnc1, pic1, pinc1, art1, art_pi1 = _shed_at(prm, st, z, gam, edge, core2, n, zc1, th1, zcd1, thd1,
+                                                             rot1, h, out_row, taken, zeta_s)
         if n < 0:
             st[S_N] = int(st[S_N])
             return

@@ -172,17 +172,18 @@ def _advance_plate(pk, kin0, kin1, dt, started):
 
 
 @njit(cache=True, fastmath=False)
-def _restart_section(prm, st, z, gam, edge, kin, dt, taken, row):
+def _restart_section(prm, st, z, gam, edge, core2, kin, dt, taken, row):
     """Drop a section's wake and start it afresh from rest at plate state kin (its loads this step: 0)."""
     for k in range(st.shape[0]):
         st[k] = 0.0
     st[vk.S_LAST_TE] = -1
     st[vk.S_LAST_LE] = -1
-    vk.section_start(prm, st, z, gam, edge, kin, dt, taken, row)
+    vk.section_start(prm, st, z, gam, edge, core2, kin, dt, taken, row)
 
 
 @njit(cache=True, fastmath=False, parallel=True)
-def _sections_advance(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, rows, started, shed_limit, restarts):
+def _sections_advance(prm, st, z, gam, edge, core2, kin0, kin1, dt, work, rbuf, taken, rows, started, shed_limit,
+                      restarts):
     """All sections one section step (parallel over sections); kin0 becomes kin1.
 
     A section whose Kutta conditions demand more than ``shed_limit`` u_ref c of new circulation in one
@@ -192,16 +193,16 @@ def _sections_advance(prm, st, z, gam, edge, kin0, kin1, dt, work, rbuf, taken, 
     ns = prm.shape[0]
     for s in prange(ns):
         if started:
-            vk.section_step_serial(prm[s], st[s], z[s], gam[s], edge[s], kin0[s], kin1[s], dt, work[s], rbuf[s],
-                                   taken[s], rows[s])
+            vk.section_step_serial(prm[s], st[s], z[s], gam[s], edge[s], core2[s], kin0[s], kin1[s], dt, work[s],
+                                   rbuf[s], taken[s], rows[s])
             scale = prm[s, vk.P_U_REF] * prm[s, vk.P_CHORD]
             shed = abs(rows[s, vk.O_GAM_TE]) + abs(rows[s, vk.O_GAM_LE])
             bad = rows[s, vk.O_ERR] == vk.ERR_RUNAWAY or rows[s, vk.O_ERR] == vk.ERR_CAPACITY
             if shed_limit > 0.0 and (shed > shed_limit * scale or bad):
-                _restart_section(prm[s], st[s], z[s], gam[s], edge[s], kin1[s], dt, taken[s], rows[s])
+                _restart_section(prm[s], st[s], z[s], gam[s], edge[s], core2[s], kin1[s], dt, taken[s], rows[s])
                 restarts[s] += 1
         else:
-            vk.section_start(prm[s], st[s], z[s], gam[s], edge[s], kin1[s], dt, taken[s], rows[s])
+            vk.section_start(prm[s], st[s], z[s], gam[s], edge[s], core2[s], kin1[s], dt, taken[s], rows[s])
         for k in range(6):
             kin0[s, k] = kin1[s, k]
 
@@ -320,8 +321,8 @@ def _hold_section_loads(rows, nc_mode, raw, count, circ):
 @njit(cache=True, fastmath=False)
 def vortex_strip_step(xpos, xmat, cvel, xaxis, qvel, qacc, subtree_com, jnt, dof, qd_ref, qdd_ref, wing_body,
                       base_body, base_dof, root_body, wind, geom, rho, acc, flex, advance, dt_sec, dt, nc_mode, pk,
-                      th_now, prm, st, z, gam, edge, work, rbuf, taken, kin0, kin1, rows, raw, n_advanced, circ,
-                      shed_limit, restarts, strip_out, wing_out, status):
+                      th_now, prm, st, z, gam, edge, core2, work, rbuf, taken, kin0, kin1, rows, raw, n_advanced,
+                      circ, shed_limit, restarts, strip_out, wing_out, status):
     """One physics step of the vortex tier (one numba call; the section advance is parallel).
 
     advance: whether the sections take a section step of dt_sec now (else the held circulatory
@@ -339,8 +340,8 @@ def vortex_strip_step(xpos, xmat, cvel, xaxis, qvel, qacc, subtree_com, jnt, dof
     if advance:
         started = n_advanced > 0
         _advance_plate(pk, kin0, kin1, dt_sec, started)
-        _sections_advance(prm, st, z, gam, edge, kin0, kin1, dt_sec, work, rbuf, taken, rows, started, shed_limit,
-                          restarts)
+        _sections_advance(prm, st, z, gam, edge, core2, kin0, kin1, dt_sec, work, rbuf, taken, rows, started,
+                          shed_limit, restarts)
         bad = _hold_section_loads(rows, nc_mode, raw, n_advanced, circ)
         if bad >= 0:
             status[0] = bad
@@ -610,8 +611,9 @@ class VortexAero:
         self._z = np.zeros((ns, cap), dtype=np.complex128)
         self._gam = np.zeros((ns, cap))
         self._edge = np.zeros((ns, cap), dtype=np.int8)
+        self._core2 = np.zeros((ns, cap))
         self._work = np.zeros((ns, 5, cap), dtype=np.complex128)
-        self._rbuf = np.zeros((ns, 8, 2 * cap), dtype=PRECISIONS[self.options["precision"]])
+        self._rbuf = np.zeros((ns, 9, 2 * cap), dtype=PRECISIONS[self.options["precision"]])
         self._taken = np.zeros((ns, cap), dtype=np.int8)
 
     def _reference_speeds(self) -> np.ndarray:
@@ -653,7 +655,7 @@ class VortexAero:
                                sim.wing_dof_ids, sim.reference_qd, sim.reference_qdd, sim.wing_body_ids,
                                sim.base_body_id, sim.base_dof, sim.root_body_id, sim.wind_world, self._geom,
                                self._rho, self._acc, sim.strip_flex, advance, self.dt_section, sim.dt, self._nc_mode,
-                               self._pk, self._th_now, self._prm, self._st, self._z, self._gam, self._edge,
+                               self._pk, self._th_now, self._prm, self._st, self._z, self._gam, self._edge, self._core2,
                                self._work, self._rbuf, self._taken, self._kin0, self._kin1, self.rows, self._raw,
                                self._n_advanced, self._circ, self.shed_limit, self.restarts, sim.loads.strip_array,
                                sim.loads.wing_array, self._status)

@@ -176,6 +176,26 @@ excludes 0: the bias does not come from opposite-sign merges nor from merges bes
 alone, and the delayed timing stays undecided. The variant's records ship as
 ``..._merge-hard2000-hard_rulesame_sign-limit2000-v00.0``.
 
+Far same-sign merges with growing cores, declared on 2026-12-25 at 01:58 UTC before any ensemble run
+of it. Two single runs (delayed, phase offset 3e-4 rad, not a member) measured first, the far
+same-sign variant with and without ``core_growth``
+(:class:`~fmav_mujoco.aero.vortex2d.Amalgamation`): without it the wake's vortices reach 48 chords
+from the mid-stroke at cycle 20 (95 % quantile; the merged ones, |G| > 0.3 u_ref c: 4.8 / 12.6 / 70
+chords at 10 / 50 / 95 %; the unmanaged wake's 95 % quantile is 13 chords), with it 14.6 chords
+(merged ones 4.3 / 9.3 / 16.6), their own cores 0.63 c (median) and 1.13 c (95 %). So the merged
+clumps, each acting on its neighbours as a point of the shed vortices' 0.025 c core, drive one
+another far out of the wake as dipoles; given the spread of the vorticity they replace as their
+cores, the bounded wake keeps the unmanaged wake's extent. The variant is the far same-sign one
+with that alone added: ``limit=2000, hard=2000, v0=0, hard_rule="same_sign", core_growth=True``,
+chosen on the single runs above, not on the members. It is evaluated on the stored delayed pairs,
+re-using their unmanaged runs, k from 0 up: one look at the 636 pairs of the far same-sign look (k
+0-635), or at those complete at the clock stop of 04:05 UTC if fewer, with the check's verdict (lift
+and drag each within 3 %, 95 %); the change against the far same-sign variant over the same k is
+reported beside it (what the cores do). It is a screening look: those pairs have been seen under
+three rules, so a pass here cannot change the check's merge. Only if its 95 % interval lies within
+3 % would the variant go on to fresh delayed pairs (k >= 714) under a stopping rule declared before
+they run, and to its own looks at the advanced and symmetric timings.
+
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
 -1.29 % +- 1.18 %.
@@ -226,11 +246,11 @@ import numpy as np
 #: the acceptance bar of issue 3 on the change of the mean lift (and drag)
 BAR = 0.03
 #: the merge settings a variant may change (the swept segment and the rest stay the check's)
-MERGE_KEYS = ("limit", "hard", "near", "gamma_max", "hard_rule", "v0")
+MERGE_KEYS = ("limit", "hard", "near", "gamma_max", "hard_rule", "v0", "core_growth")
 #: the variable merge settings that ``checks.HOVER_WAKE_MERGE`` leaves at the Amalgamation defaults: a
 #: record names them in its "settings" only where a variant sets them otherwise (the stored records
 #: predate them)
-_DEFAULT_MERGE = {"v0": 1e-3}
+_DEFAULT_MERGE = {"v0": 1e-3, "core_growth": False}
 #: rotation-phase step between members (rad)
 PHASE_STEP = 1e-9
 #: timing -> the members of its decisive look (k below this), where a stopping rule fixed one: the
@@ -297,7 +317,7 @@ def merge_variant(merge: dict | None) -> tuple[tuple[str, float], ...]:
 
     Raises:
         ValueError: for an unknown name, limit or hard not a positive integer, hard below limit,
-            near < 0, gamma_max <= 0, an unknown hard_rule or v0 < 0.
+            near < 0, gamma_max <= 0, an unknown hard_rule, v0 < 0 or a core_growth that is not a bool.
     """
     from ..aero.vortex2d import HARD_RULES
     from .checks import HOVER_WAKE_MERGE
@@ -324,6 +344,9 @@ def merge_variant(merge: dict | None) -> tuple[tuple[str, float], ...]:
     if not (isinstance(full["v0"], (int, float)) and math.isfinite(full["v0"]) and full["v0"] >= 0.0):
         raise ValueError(f"merge v0 = {full['v0']!r} must be finite and >= 0 (0: no merges by the criterion)")
     full["v0"] = float(full["v0"])
+    if not isinstance(full["core_growth"], (bool, np.bool_)):
+        raise ValueError(f"merge core_growth = {full['core_growth']!r} must be True or False")
+    full["core_growth"] = bool(full["core_growth"])
     return tuple(sorted((n, full[n]) for n in MERGE_KEYS if full[n] != base[n]))
 
 
