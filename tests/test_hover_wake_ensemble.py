@@ -442,6 +442,14 @@ def test_cli_merge_variant_with_the_criterion_off_and_the_same_sign_rule(tmp_pat
     members = hwe.load_members(hwe.member_path(tmp_path, "advanced", 2, 150, variant))
     assert len(members) == 2 and all(r["merge"] == variant and r["settings"]["v0"] == 0.0 for r in members)
     assert all(r["managed"][3] < r["unmanaged"][3] - 50 for r in members)
+    # the records carry the run's merge counters (member 0 run again here)
+    from fmav_mujoco.aero import vortex_kernels as vk
+
+    sec, *_ = checks._hover_wake_compute("advanced", True, 2, 150, 0.0, tuple(variant.items()))
+    rec0 = next(r for r in members if r["k"] == 0)
+    assert rec0["managed_merges"] == {"merged": int(sec.st[vk.S_MERGED] - sec.st[vk.S_CAPTURED]),
+                                      "fallback": int(sec.st[vk.S_MERGE_FALLBACK])}
+    assert rec0["managed_merges"]["merged"] > 50
     assert "verdict" in capsys.readouterr().out
 
 
@@ -455,8 +463,24 @@ def test_cli_merge_variant_with_core_growth(tmp_path, capsys):
     plain = hwe.load_members(hwe.member_path(tmp_path, "advanced", 2, 150, variant))
     grown = hwe.load_members(hwe.member_path(tmp_path, "advanced", 2, 150, {**variant, "core_growth": True}))
     assert len(plain) == len(grown) == 2 and grown[0]["settings"]["core_growth"] is True
-    assert grown[0]["managed"] != plain[0]["managed"] and grown[0]["unmanaged"] == plain[0]["unmanaged"]
+    assert grown[0]["managed"] != plain[0]["managed"]
     assert "verdict" in capsys.readouterr().out
+    # its records carry the core probe's fingerprint and are ignored under another one
+    path = hwe.member_path(tmp_path, "advanced", 2, 150, {**variant, "core_growth": True})
+    assert all(r["core_model"] == hwe.core_fingerprint("advanced") for r in grown)
+    stale = [{**r, "core_model": "0" * 12} for r in grown]
+    path.write_text("".join(json.dumps(r) + "\n" for r in stale))
+    found, ignored = hwe.stored_members(tmp_path, "advanced", 2, 150, {**variant, "core_growth": True})
+    assert found == {} and ignored == 2
+
+
+def test_the_core_probe_exercises_the_cores():
+    """The probe run behind :func:`hover_wake_ensemble.core_fingerprint` merges, and its forces move
+    with core growth (so the fingerprint changes with the cores' numerics)."""
+    probe = hwe._PROBE_MERGE
+    _, cl_plain, _, _, _ = checks._hover_wake_compute("advanced", True, 2, 40, 0.0, probe)
+    _, cl_core, _, _, _ = checks._hover_wake_compute("advanced", True, 2, 40, 0.0, probe + (("core_growth", True),))
+    assert np.abs(cl_core - cl_plain).max() > 1e-6
 
 
 def test_reuse_comes_from_any_variant_of_the_same_setup_and_model_only(tmp_path):

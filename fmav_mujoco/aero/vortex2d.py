@@ -103,9 +103,13 @@ class Amalgamation:
 
     core_growth: a merged vortex takes as its own core radius the circulation-weighted spread (about
     the merged point) of the vortices it absorbed, their own cores included, instead of staying a
-    point of the shed vortices' core (``VortexSection.core``). A pair's squared core is then the
-    section's core squared plus both vortices' own (symmetric, so a pair still conserves its
-    impulse). Off by default; with it off the runs are bit for bit those without it.
+    point of the shed vortices' core (the ``core`` argument of ``VortexSection``). A pair's squared
+    core is then the section's core squared plus both vortices' own (the own part symmetric, so two
+    vortices far from the plate conserve their impulse), an image's own core is matched so that the
+    plate stays a streamline, and a target's total core stays within ``wall_core``. Only convection
+    sees the cores: the Kutta conditions and the impulse treat every vortex as a point. A merged
+    vortex that an edge captures joins the nascent vortex, which has no own core. Off by default;
+    with it off the runs are bit for bit those without it.
     """
 
     limit: int = 200

@@ -214,11 +214,12 @@ def _induced_velocities(z, gam, core2, n, zc, rot, a, vn, om, delta, eps_z, wall
     Desingularised in the circle plane (vortices and images alike, core delta mapped by 1/|z'| at the
     target, and at most wall_core times the target's distance from the circle when wall_core > 0),
     plus the vortices' own cores (core2, m^2; zero as shed): a pair's squared core is the target's
-    delta^2 plus both vortices' own, so the interaction stays symmetric (each own core mapped by
-    1/|z'| at its vortex, by the inversion's a^2/|zeta|^2 more for its image, and kept off the circle
-    as delta is); with the Routh correction for the map and a regularised 1/z'. zeta, img: complex
-    scratch (>= n); rbuf: float scratch (9, >= 2n), float64 or float32 (the pair sums then run in
-    single precision; everything else stays double). Compiled as ``induced_velocities`` (pair kernel on all
+    delta^2 plus both vortices' own (each mapped by 1/|z'| at its vortex; the target's total kept
+    within the wall cap), and an image's squared own core is its vortex's times a^2/|zeta|^2, which
+    keeps the circle a streamline of the smoothed vortex and image together; with the Routh
+    correction for the map and a regularised 1/z'. zeta, img: complex scratch (>= n); rbuf: float
+    scratch (9, >= 2n), float64 or float32 (the pair sums then run in single precision; everything
+    else stays double). Compiled as ``induced_velocities`` (pair kernel on all
     cores for large sections) and ``induced_velocities_serial`` (for callers parallel over strips).
     cached: zeta already holds the circle-plane points of z at this plate state (else they are
     computed into it).
@@ -237,16 +238,19 @@ def _induced_velocities(z, gam, core2, n, zc, rot, a, vn, om, delta, eps_z, wall
         inv = zk.conjugate() / r2
         zp = 1.0 - a2 * inv * inv
         dz = delta / max(abs(zp), 1e-12)
-        own = 0.0
-        if core2[k] > 0.0:
-            own = math.sqrt(core2[k]) / max(abs(zp), 1e-12)
         if wall_core > 0.0:
             dz = min(dz, wall_core * (math.sqrt(r2) - a))
-            own = min(own, wall_core * (math.sqrt(r2) - a))
-        own2 = own * own
+        d2k = dz * dz
+        own2 = 0.0
+        if core2[k] > 0.0:  # (a vortex as shed skips this: bit for bit the runs without own cores)
+            own = math.sqrt(core2[k]) / max(abs(zp), 1e-12)
+            own2 = own * own
+            d2k += own2
+            if wall_core > 0.0:
+                d2k = min(d2k, (wall_core * (math.sqrt(r2) - a)) ** 2)
         tx[k] = zk.real
         ty[k] = zk.imag
-        d2[k] = dz * dz + own2
+        d2[k] = d2k
         sx[k] = zk.real
         sy[k] = zk.imag
         sg[k] = gam[k]
@@ -254,7 +258,9 @@ def _induced_velocities(z, gam, core2, n, zc, rot, a, vn, om, delta, eps_z, wall
         sx[n + k] = img[k].real
         sy[n + k] = img[k].imag
         sg[n + k] = -gam[k]
-        s2[n + k] = own2 * (a2 / r2) ** 2
+        # on the circle |zeta - image|^2 = (a^2/r^2) |zeta - zeta_k|^2, so this core keeps the circle a
+        # streamline of the smoothed vortex and its image together (exactly, for a target on it)
+        s2[n + k] = own2 * (a2 / r2)
     pair_kernel(tx, ty, d2, sx, sy, sg, s2, n, 2 * n, ox, oy)
     for j in range(n):
         zj = zeta[j]

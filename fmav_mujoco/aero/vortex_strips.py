@@ -636,6 +636,7 @@ class VortexAero:
         self._st[:, vk.S_LAST_LE] = -1
         self._z[:] = 0.0
         self._gam[:] = 0.0
+        self._core2[:] = 0.0
         self._circ[:] = 0.0
         self._count = 0
         self._n_advanced = 0

@@ -176,25 +176,29 @@ excludes 0: the bias does not come from opposite-sign merges nor from merges bes
 alone, and the delayed timing stays undecided. The variant's records ship as
 ``..._merge-hard2000-hard_rulesame_sign-limit2000-v00.0``.
 
-Far same-sign merges with growing cores, declared on 2026-12-25 at 01:58 UTC before any ensemble run
-of it. Two single runs (delayed, phase offset 3e-4 rad, not a member) measured first, the far
-same-sign variant with and without ``core_growth``
-(:class:`~fmav_mujoco.aero.vortex2d.Amalgamation`): without it the wake's vortices reach 48 chords
-from the mid-stroke at cycle 20 (95 % quantile; the merged ones, |G| > 0.3 u_ref c: 4.8 / 12.6 / 70
-chords at 10 / 50 / 95 %; the unmanaged wake's 95 % quantile is 13 chords), with it 14.6 chords
-(merged ones 4.3 / 9.3 / 16.6), their own cores 0.63 c (median) and 1.13 c (95 %). So the merged
-clumps, each acting on its neighbours as a point of the shed vortices' 0.025 c core, drive one
-another far out of the wake as dipoles; given the spread of the vorticity they replace as their
-cores, the bounded wake keeps the unmanaged wake's extent. The variant is the far same-sign one
-with that alone added: ``limit=2000, hard=2000, v0=0, hard_rule="same_sign", core_growth=True``,
-chosen on the single runs above, not on the members. It is evaluated on the stored delayed pairs,
-re-using their unmanaged runs, k from 0 up: one look at the 636 pairs of the far same-sign look (k
-0-635), or at those complete at the clock stop of 04:05 UTC if fewer, with the check's verdict (lift
-and drag each within 3 %, 95 %); the change against the far same-sign variant over the same k is
-reported beside it (what the cores do). It is a screening look: those pairs have been seen under
-three rules, so a pass here cannot change the check's merge. Only if its 95 % interval lies within
-3 % would the variant go on to fresh delayed pairs (k >= 714) under a stopping rule declared before
-they run, and to its own looks at the advanced and symmetric timings.
+Far same-sign merges with growing cores, declared on 2026-12-25 at 02:24 UTC before any ensemble run
+of it that was read. (A first declaration at 01:58 UTC started its runs at once; at 02:19 a review
+found that the images' own cores were scaled wrongly, (a^2/r^2)^2 instead of a^2/r^2, which lets
+3.5 % of a cored vortex's flow through the plate. Those runs were stopped with 113 records, none
+read, and discarded; the kernel was fixed and this declaration replaces that one.) Two single runs
+(delayed, phase offset 3e-4 rad, not a member) measured first, the far same-sign variant with and
+without ``core_growth`` (:class:`~fmav_mujoco.aero.vortex2d.Amalgamation`): without it the wake's
+vortices reach 48 chords from the mid-stroke at cycle 20 (95 % quantile; the merged ones, |G| > 0.3
+u_ref c: 4.8 / 12.6 / 70 chords at 10 / 50 / 95 %; the unmanaged wake's 95 % quantile is 13 chords),
+with it 14.7 chords (merged ones 3.6 / 8.6 / 19.0), their own cores 0.58 c (median) and 1.27 c
+(95 %). So the merged clumps, each acting on its neighbours as a point of the shed vortices'
+0.025 c core, drive one another far out of the wake as dipoles; given the spread of the vorticity
+they replace as their cores, the bounded wake keeps about the unmanaged wake's extent. The variant
+is the far same-sign one with that alone added: ``limit=2000, hard=2000, v0=0,
+hard_rule="same_sign", core_growth=True``, chosen on the single runs above, not on the members. It
+is evaluated on the stored delayed pairs, re-using their unmanaged runs, k from 0 up: one look at
+the pairs complete at the clock stop of 03:55 UTC whatever their number (about 440 expected), with
+the check's verdict (lift and drag each within 3 %, 95 %); the change against the far same-sign
+variant over the same k is reported beside it (what the cores do). It is a screening look: those
+pairs have been seen under three rules, so a pass here cannot change the check's merge. Only if its
+95 % interval lies within 3 % would the variant go on to fresh delayed pairs (k >= 714) under a
+stopping rule declared before they run, and to its own looks at the advanced and symmetric
+timings.
 
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
@@ -392,11 +396,30 @@ def model_fingerprint(timing: str) -> str:
     return digest.hexdigest()[:12]
 
 
+@lru_cache(maxsize=None)
+def core_fingerprint(timing: str) -> str:
+    """12 hex digits of a hash of the force history of the probe's managed run with growing cores
+    (``Amalgamation.core_growth``), which :func:`model_fingerprint` never exercises: records of a
+    variant with core growth carry it as "core_model" and are used only while it matches."""
+    from .checks import _hover_wake_compute
+
+    digest = hashlib.sha256()
+    _, cl, cd, counts, _ = _hover_wake_compute(timing, True, 2, 40, 0.0, _PROBE_MERGE + (("core_growth", True),))
+    for arr in (cl, cd, counts):
+        digest.update(np.ascontiguousarray(arr).tobytes())
+    return digest.hexdigest()[:12]
+
+
+def _core_model(variant: dict, timing: str) -> dict:
+    """{"core_model": ...} for a variant with core growth, else {}."""
+    return {"core_model": core_fingerprint(timing)} if variant.get("core_growth") else {}
+
+
 #: the members shipped with the package, read beside the out-dir (see :func:`store_dirs`)
 DATA_DIR = Path(__file__).with_name("ensemble_data")
-_RESULT_KEYS = ("managed", "managed_error", "managed_cycles", "unmanaged", "unmanaged_error", "unmanaged_cycles",
-                "unmanaged_reused")
-_MANAGED_KEYS = ("managed", "managed_error", "managed_cycles")
+_RESULT_KEYS = ("managed", "managed_error", "managed_cycles", "managed_merges", "unmanaged", "unmanaged_error",
+                "unmanaged_cycles", "unmanaged_reused")
+_MANAGED_KEYS = ("managed", "managed_error", "managed_cycles", "managed_merges")
 _UNMANAGED_KEYS = ("unmanaged", "unmanaged_error", "unmanaged_cycles")
 
 
@@ -430,21 +453,23 @@ def stored_members(out_dir: str | Path, timing: str, cycles: int, steps_per_cycl
     """The members stored for this setup and merge variant under ``model`` (None: the current
     fingerprint), over the data dirs and ``out_dir``: k -> one record holding every result stored for
     k (a later folder's result replaces an earlier one's), and the number of k found only in records
-    of another model or merge setting."""
+    of another model or merge setting (or, with core growth, of another "core_model": see
+    :func:`core_fingerprint`)."""
     variant = dict(merge_variant(merge))
     settings = merge_settings(tuple(variant.items()))
     model = model_fingerprint(timing) if model is None else model
+    core = _core_model(variant, timing).get("core_model")
     members: dict[int, dict] = {}
     other: set[int] = set()
     for folder in store_dirs(out_dir, data_dirs):
         for rec in load_members(member_path(folder, timing, cycles, steps_per_cycle, variant)):
             k = int(rec["k"])
             if (rec.get("model") != model or rec.get("merge", {}) != variant
-                    or rec.get("settings", settings) != settings):
+                    or rec.get("settings", settings) != settings or rec.get("core_model") != core):
                 other.add(k)
                 continue
             merged = members.setdefault(k, {"k": k, **({"merge": variant} if variant else {}), "settings": settings,
-                                            "model": model})
+                                            "model": model, **({"core_model": core} if core else {})})
             merged.update({key: rec[key] for key in _RESULT_KEYS if key in rec})
     return members, len(other - set(members))
 
@@ -460,8 +485,12 @@ def run_member(timing: str, k: int, cycles: int, steps_per_cycle: int, merge: di
     re-use. Returns a JSON-ready dict: k, and for "managed" / "unmanaged" either None (the run
     diverged, the message under "<which>_error") or [mean C_L, max |C_L|, mean drag coefficient, max
     vortex count] and under "<which>_cycles" the mean lift and drag coefficients of each cycle (lists
-    "lift", "drag", 6 significant digits), the merge variant under "merge" if there is one,
-    "unmanaged_reused": True for a re-used unmanaged result, and the wall time (s)."""
+    "lift", "drag", 6 significant digits), for a managed run that finished "managed_merges": how many
+    vortices its merges removed ("merged") and how many merges of the same-sign rule fell back to
+    the farthest rule ("fallback"; records before 2026-12-25 lack it), the merge variant under
+    "merge" if there is one, "unmanaged_reused": True for a re-used unmanaged result, and the wall
+    time (s)."""
+    from ..aero import vortex_kernels as vk
     from ..sim import SimulationDiverged
     from .checks import _hover_wake_compute
 
@@ -483,8 +512,8 @@ def run_member(timing: str, k: int, cycles: int, steps_per_cycle: int, merge: di
             rec["unmanaged_reused"] = True
             continue
         try:
-            _, cl, cd, counts, _ = _hover_wake_compute(timing, is_managed, cycles, steps_per_cycle, k * PHASE_STEP,
-                                                       variant if is_managed else ())
+            sec, cl, cd, counts, _ = _hover_wake_compute(timing, is_managed, cycles, steps_per_cycle,
+                                                         k * PHASE_STEP, variant if is_managed else ())
         except SimulationDiverged as e:
             rec[key] = None
             rec[key + "_error"] = str(e)
@@ -495,6 +524,10 @@ def run_member(timing: str, k: int, cycles: int, steps_per_cycle: int, merge: di
                      for v in (cl, cd)]
         rec[key + "_cycles"] = {name: [float(f"{v:.6g}") for v in vals] for name, vals in zip(("lift", "drag"),
                                                                                                per_cycle)}
+        if is_managed:
+            # S_MERGED counts every vortex removed, edge captures too (the hover has no wake decay)
+            merged = int(sec.st[vk.S_MERGED] - sec.st[vk.S_CAPTURED])
+            rec["managed_merges"] = {"merged": merged, "fallback": int(sec.st[vk.S_MERGE_FALLBACK])}
     rec["wall_s"] = time.perf_counter() - t0
     return rec
 
@@ -751,6 +784,7 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
     out.mkdir(parents=True, exist_ok=True)
     path = member_path(out, timing, cycles, steps_per_cycle, dict(variant))
     model = model_fingerprint(timing)
+    core_model = _core_model(dict(variant), timing)
     members, ignored = stored_members(out, timing, cycles, steps_per_cycle, dict(variant), model, data_dirs)
     if path.exists() and path.stat().st_size and not path.read_bytes().endswith(b"\n"):
         with path.open("a") as f:
@@ -793,6 +827,7 @@ def run_ensemble(out_dir: str | Path, timing: str = "advanced", n_pairs: int = 7
     def finished(rec: dict) -> None:
         nonlocal done
         rec["model"] = model
+        rec.update(core_model)
         members[rec["k"]] = rec
         with path.open("a") as f:
             f.write(json.dumps(rec) + "\n")
