@@ -129,8 +129,9 @@ PARALLEL_MIN_TARGETS = 512
 def _pair_sums(tx, ty, d2, sx, sy, sg, s2, n_t, n_s, out_x, out_y):
     """out_x + i out_y = sum_k sg_k conj(t_j - s_k) / (|t_j - s_k|^2 + d2_j + s2_k) for every target j.
 
-    d2: the targets' squared cores, s2: the sources' own (zero for every vortex as shed, and then
-    the sums are bit for bit those without the term: x + 0.0 == x).
+    d2: the targets' squared cores, s2: the sources' own (zero for every vortex as shed: such a
+    source takes a loop without the term, so its sums are bit for bit those of the kernel before
+    own cores; an add in every pair cost 5-16 % of the pair rate, measured here).
 
     The arithmetic runs in the inputs' precision (float64, or float32 for the fast tier: packed
     single-precision division has twice the lanes and a shorter latency; 2.4-3.3x the pair rate here).
@@ -160,12 +161,20 @@ def _pair_sums(tx, ty, d2, sx, sy, sg, s2, n_t, n_s, out_x, out_y):
             yk = sy[k]
             gk = sg[k]
             ck = s2[k]
-            for j in range(m):
-                dx = lx[j] - xk
-                dy = ly[j] - yk
-                f = gk / (dx * dx + dy * dy + ld[j] + ck)
-                ax[j] += f * dx
-                ay[j] -= f * dy
+            if ck == 0.0:  # a source without its own core (every vortex as shed): no add in the loop
+                for j in range(m):
+                    dx = lx[j] - xk
+                    dy = ly[j] - yk
+                    f = gk / (dx * dx + dy * dy + ld[j])
+                    ax[j] += f * dx
+                    ay[j] -= f * dy
+            else:
+                for j in range(m):
+                    dx = lx[j] - xk
+                    dy = ly[j] - yk
+                    f = gk / (dx * dx + dy * dy + ld[j] + ck)
+                    ax[j] += f * dx
+                    ay[j] -= f * dy
         for j in range(m):
             out_x[j0 + j] = ax[j]
             out_y[j0 + j] = ay[j]

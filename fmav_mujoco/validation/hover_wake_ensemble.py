@@ -200,6 +200,21 @@ pairs have been seen under three rules, so a pass here cannot change the check's
 stopping rule declared before they run, and to its own looks at the advanced and symmetric
 timings.
 
+The result (the look at 03:55 UTC: 519 complete pairs, k = 0-518, none diverged; runs from 02:24:11,
+the declaration's commit 02:24:10): mean C_L managed 0.2549, unmanaged 0.2769; lift -7.94 % +- 1.25 %
+(95 % -10.40 .. -5.48 %; batch +-1.25 %), drag -3.88 % +- 0.34 %: fail, on lift and on drag. Over
+the same 519 pairs the far same-sign variant without cores gives -2.57 %, the later onset -4.29 %
+and the check's merge -4.75 %; the cores lower the managed mean lift by 5.37 % +- 1.25 % of the
+unmanaged mean against the far same-sign variant (pairwise over k). Cycles 2-5 are the same in both
+runs (correlation 1.00), cycles 6-10 change by -4.0 % +- 2.1 %, cycles 11-20 by -13.4 % +- 2.3 %.
+The mean-force reading fails as well (95 % ellipse 3.12 .. 4.88 %). No merge fell back to the
+farthest rule (all 519 members; the records now carry their merge counters); a managed run took
+19-23 s. So a wake whose clumps keep the unmanaged extent loses more lift, not less: with the far
+same-sign variant's point clumps, which leave the wake, the bias was smaller, and the wake's
+extent is not what sets it. Core growth stays an option of ``Amalgamation``, off in every check.
+The records ship as
+``..._merge-core_growthTrue-hard2000-hard_rulesame_sign-limit2000-v00.0``.
+
 Under the earlier estimator (managed runs alone in the managed arm) the advanced timing passed
 with 69 pairs and 231 managed runs alone (-0.34 % +- 0.98 %); over its 69 pairs alone it was
 -1.29 % +- 1.18 %.
