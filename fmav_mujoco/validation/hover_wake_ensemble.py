@@ -32,10 +32,11 @@ stored for the same setup, under any variant, and runs only its managed ones.
 Members are written one JSON line each as they finish, so an interrupted run resumes where it
 stopped (the file name carries the timing, cycles and steps per cycle, and the merge settings where
 they differ from the check's). Every record carries the model's numerical fingerprint
-(:func:`model_fingerprint`) and all the merge settings it ran with (``settings``); stored records
-with another fingerprint (other model code, or another machine's floating point) are neither resumed
-nor re-used, and a managed run is resumed only under its own settings, so a change of the check's
-merge cannot relabel stored runs. Besides the out-dir, the members shipped
+(:func:`model_fingerprint`), a record of a variant with core growth the core probe's as well
+(``core_model``, :func:`core_fingerprint`), and all the merge settings it ran with
+(``settings``); stored records with another fingerprint (other model code, or another machine's
+floating point) are neither resumed nor re-used, and a managed run is resumed only under its own
+settings, so a change of the check's merge cannot relabel stored runs. Besides the out-dir, the members shipped
 with the package in ``validation/ensemble_data`` (:data:`DATA_DIR`) are read, so the ensemble grows
 across sessions and machines of one kind instead of starting again; new members go to the out-dir
 (point it at that folder in a checkout to add them to the shipped record). The report's check
