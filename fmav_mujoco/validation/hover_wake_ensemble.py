@@ -402,11 +402,17 @@ def model_fingerprint(timing: str) -> str:
     """12 hex digits of a hash of the force histories of two short probe runs of the 2-D hover (2
     cycles of 40 steps, one unmanaged, one merging from 50 vortices): any change of the model's
     numerics, or of the machine's floating point, changes it (its docstrings do not). ~1 s."""
+    return _probe_hash(timing, ((False, _PROBE_MERGE), (True, _PROBE_MERGE)))
+
+
+def _probe_hash(timing: str, runs: tuple[tuple[bool, tuple], ...]) -> str:
+    """12 hex digits of a SHA-256 over the C_L, drag and count histories of the probe runs (managed?,
+    merge settings) of the 2-D hover, 2 cycles of 40 steps each, in order."""
     from .checks import _hover_wake_compute
 
     digest = hashlib.sha256()
-    for managed in (False, True):
-        _, cl, cd, counts, _ = _hover_wake_compute(timing, managed, 2, 40, 0.0, _PROBE_MERGE)
+    for managed, merge in runs:
+        _, cl, cd, counts, _ = _hover_wake_compute(timing, managed, 2, 40, 0.0, merge)
         for arr in (cl, cd, counts):
             digest.update(np.ascontiguousarray(arr).tobytes())
     return digest.hexdigest()[:12]
@@ -417,13 +423,7 @@ def core_fingerprint(timing: str) -> str:
     """12 hex digits of a hash of the force history of the probe's managed run with growing cores
     (``Amalgamation.core_growth``), which :func:`model_fingerprint` never exercises: records of a
     variant with core growth carry it as "core_model" and are used only while it matches."""
-    from .checks import _hover_wake_compute
-
-    digest = hashlib.sha256()
-    _, cl, cd, counts, _ = _hover_wake_compute(timing, True, 2, 40, 0.0, _PROBE_MERGE + (("core_growth", True),))
-    for arr in (cl, cd, counts):
-        digest.update(np.ascontiguousarray(arr).tobytes())
-    return digest.hexdigest()[:12]
+    return _probe_hash(timing, ((True, _PROBE_MERGE + (("core_growth", True),)),))
 
 
 def _core_model(variant: dict, timing: str) -> dict:
