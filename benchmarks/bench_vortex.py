@@ -3,10 +3,12 @@
 Cases (same targets and sources, all in one run): the project's blocked kernel on 1 and 2 threads; a
 straightforward numba double loop (complex arithmetic, target-outer) on 1 thread and parallel over
 targets; a pure-numpy broadcast version. A pair is one target against one source (a vortex or an
-image); a step with N free vortices evaluates 2 N^2 pairs. The machine bound assumes one packed
-division per pair: cores x clock x (8 lanes / 16 cycles) for AVX-512 double division (the float32
-rows, the fast tier's precision, can exceed it: twice the lanes per division). Then whole
-section steps per second at 150, 500, 2000 and 8000 vortices.
+image); a step with N free vortices evaluates 2 N^2 pairs. The machine bound: a pair costs one
+division, so cores x the divisions per second of one core, measured in the same run by a loop that
+does nothing but divide (packed, as the compiler emits it for this CPU; float64 and float32 apart).
+The bound that used to be printed, cores x clock x 8 lanes / 16 cycles, assumed one CPU's division
+throughput; the kernel exceeded it on a later one. Then whole section steps per second at 150, 500,
+2000 and 8000 vortices.
 """
 
 from __future__ import annotations
@@ -43,13 +45,32 @@ def numpy_pairs(tz, d2, sz, sg, out, chunk=256):
         out[j0:j0 + chunk] = np.sum(sg * d.conj() / (d.real**2 + d.imag**2 + d2[j0:j0 + chunk, None]), axis=1)
 
 
-def _clock_hz() -> float:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            mhz = [float(line.split(":")[1]) for line in fh if line.startswith("cpu MHz")]
-        return 1e6 * max(mhz)
-    except (OSError, ValueError):
-        return 2.6e9
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _divide_only(x, acc, passes):
+    """acc_i += 1 / (x_i + p) for p = 0 .. passes-1: one division per element and pass, nothing else
+    worth counting (the denominator changes every pass, so no division can be hoisted). The numpy
+    error model leaves out the zero test that would keep the loop scalar, as in the pair kernel."""
+    one = x.dtype.type(1.0)  # a float64 literal would promote float32 rows to float64 division
+    for p in range(passes):
+        shift = x.dtype.type(p)
+        for i in range(x.size):
+            acc[i] += one / (x[i] + shift)
+
+
+def division_rate(dtype=np.float64, size: int = 1024, passes: int = 4000, repeats: int = 5) -> float:
+    """Divisions per second on one core, float64 or float32: the best of ``repeats`` timed loops of
+    ``_divide_only`` over ``size`` elements (in L1 cache) and ``passes`` passes."""
+    x = (np.arange(size) % 7 + 1.0).astype(dtype)
+    acc = np.zeros(size, dtype)
+    _divide_only(x, acc, 1)
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        _divide_only(x, acc, passes)
+        best = min(best, time.perf_counter() - t0)
+    if not np.all(np.isfinite(acc)):
+        raise RuntimeError("division benchmark produced a non-finite sum")
+    return size * passes / best
 
 
 def _rate(fn, pairs, min_time=0.3):
@@ -80,27 +101,36 @@ def run(quick: bool = False) -> dict[str, float]:
     out = np.zeros(n, dtype=np.complex128)
     pairs = n * sz.size
     threads = numba.config.NUMBA_NUM_THREADS
-    rates = {}
+    rates: dict[str, float] = {}
+    used: dict[str, tuple[int, bool]] = {}  # a case's threads and whether it runs in float32
+
+    def measure(name, fn, n_pairs, nt, f32=False, min_time=0.3):
+        rates[name] = _rate(fn, n_pairs, min_time)
+        used[name] = (nt, f32)
+
     for nt in sorted({1, min(2, threads)}):
         numba.set_num_threads(nt)
-        rates[f"blocked kernel, {nt} thread(s)"] = _rate(
-            lambda: vk.pair_sums(tx, ty, d2, sx, sy, sg, s2, n, 2 * n, ox, oy), pairs)
-        rates[f"blocked kernel, float32, {nt} thread(s)"] = _rate(
-            lambda: vk.pair_sums(*single, n, 2 * n, ox32, oy32), pairs)
+        measure(f"blocked kernel, {nt} thread(s)",
+                lambda: vk.pair_sums(tx, ty, d2, sx, sy, sg, s2, n, 2 * n, ox, oy), pairs, nt)
+        measure(f"blocked kernel, float32, {nt} thread(s)",
+                lambda: vk.pair_sums(*single, n, 2 * n, ox32, oy32), pairs, nt, f32=True)
     numba.set_num_threads(threads)
-    rates["naive numba loop, 1 thread"] = _rate(lambda: naive_serial(tz, d2, sz, sg, out), pairs)
-    rates[f"naive numba loop, parallel ({threads})"] = _rate(lambda: naive_parallel(tz, d2, sz, sg, out), pairs)
+    measure("naive numba loop, 1 thread", lambda: naive_serial(tz, d2, sz, sg, out), pairs, 1)
+    measure(f"naive numba loop, parallel ({threads})", lambda: naive_parallel(tz, d2, sz, sg, out), pairs, threads)
     numpy_n = min(n, 1000)
-    rates["pure numpy"] = _rate(lambda: numpy_pairs(tz[:numpy_n], d2[:numpy_n], sz, sg, out[:numpy_n]),
-                                numpy_n * sz.size, min_time=0.2)
+    measure("pure numpy", lambda: numpy_pairs(tz[:numpy_n], d2[:numpy_n], sz, sg, out[:numpy_n]),
+            numpy_n * sz.size, 1, min_time=0.2)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    bound = cores * _clock_hz() * 8 / 16
-    print(f"\nvortex pair kernel: {n} targets x {sz.size} sources; machine bound {bound:.3g} pairs/s "
-          f"({cores} cores x {_clock_hz() / 1e9:.2f} GHz x 8 lanes / 16 cycles per packed division)")
+    div = {False: division_rate(np.float64), True: division_rate(np.float32)}
+    print(f"\nvortex pair kernel: {n} targets x {sz.size} sources; machine bound, one division per pair: "
+          f"{div[False]:.3g} float64 / {div[True]:.3g} float32 divisions/s on one core (measured) x {cores} cores")
     print(f"{'case':<36} {'pairs/s':>10} {'x naive 1 thread':>17} {'of bound':>9}")
     base = rates["naive numba loop, 1 thread"]
     for k, v in rates.items():
+        nt, f32 = used[k]
+        bound = min(nt, cores) * div[f32]
         print(f"{k:<36} {v:10.3g} {v / base:17.2f} {v / bound:9.2f}")
+    print("(of bound: against the divisions per second of the cores the case runs on, in its precision)")
 
     print("\nsection steps per second (forward Euler, both edges shedding, no merging)")
     print(f"{'vortices':>9} {'steps/s':>10} {'pairs/s':>10}")

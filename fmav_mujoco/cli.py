@@ -18,6 +18,14 @@ def _print(msg: str) -> None:
     print(msg, flush=True)
 
 
+def _int_list(text: str, option: str) -> tuple[int, ...]:
+    """"75,150,300" -> (75, 150, 300); ValueError naming ``option`` for anything else."""
+    try:
+        return tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise ValueError(f"{option} = {text!r}: expected integers separated by commas, e.g. 75,150,300") from None
+
+
 def _table(rows: list[tuple[str, str]]) -> str:
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
@@ -113,11 +121,15 @@ def cmd_validate(args: argparse.Namespace) -> int:
                                              ("hard_rule", args.merge_hard_rule), ("v0", args.merge_v0),
                                              ("core_growth", True if args.merge_core_growth else None))
              if value is not None}
+    if args.suite != "hover-step-convergence" and (args.members is not None or args.steps is not None):
+        raise ValueError(f"--members and --steps apply to the hover-step-convergence suite only, not to {args.suite!r}")
     if args.suite != "hover-wake-ensemble" and merge:
         raise ValueError(f"--merge-* options apply to the hover-wake-ensemble suite only, not to {args.suite!r}")
-    if args.suite != "hover-wake-ensemble" and (args.managed is not None or args.no_shipped_data):
-        raise ValueError(f"--managed and --no-shipped-data apply to the hover-wake-ensemble suite only, not to "
-                         f"{args.suite!r}")
+    if args.suite != "hover-wake-ensemble" and args.managed is not None:
+        raise ValueError(f"--managed applies to the hover-wake-ensemble suite only, not to {args.suite!r}")
+    if args.suite not in ("hover-wake-ensemble", "hover-step-convergence") and args.no_shipped_data:
+        raise ValueError(f"--no-shipped-data applies to the hover-wake-ensemble and hover-step-convergence suites "
+                         f"only, not to {args.suite!r}")
     if args.suite == "all":
         from .validation.report import format_value, write_report
 
@@ -181,8 +193,28 @@ def cmd_validate(args: argparse.Namespace) -> int:
                         if math.isfinite(a.growth) else f"- ({a.n_managed} pairs with per-cycle means)")]))
         _print("wrote " + ", ".join(str(p) for p in paths))
         return 1 if (args.strict and s.verdict != "pass") else 0
+    if args.suite == "hover-step-convergence":
+        from .validation.hover_step_convergence import DEFAULT_STEPS, run_study
+        from .validation.hover_wake_ensemble import DATA_DIR
+
+        steps = DEFAULT_STEPS if args.steps is None else _int_list(args.steps, "--steps")
+        st, paths = run_study(args.out_dir, timing=args.timing, members=50 if args.members is None else args.members,
+                              cycles=args.cycles, steps=steps, workers=args.workers, progress=_print,
+                              data_dirs=() if args.no_shipped_data else (DATA_DIR,))
+        rows = [("members complete in every arm", f"{st.members} (left out, a run diverged: {st.diverged})")]
+        rows += [(f"{n} steps per cycle: mean C_L / drag coefficient",
+                  f"{st.mean_lift[n]:.4f} +- {st.lift_se[n]:.4f} / {st.mean_drag[n]:.4f} +- {st.drag_se[n]:.4f} "
+                  f"(1 SE); most vortices {st.max_vortices[n]}")
+                 for n in st.steps]
+        rows += [(f"{c.steps_per_cycle} against {st.reference} steps: lift / drag change",
+                  f"{100 * c.lift:+.2f} % +- {100 * c.lift_se:.2f} % ({c.lift_verdict}) / {100 * c.drag:+.2f} % +- "
+                  f"{100 * c.drag_se:.2f} % ({c.drag_verdict}); 1 SE, batch means +- {100 * c.lift_batch_se:.2f} % / "
+                  f"+- {100 * c.drag_batch_se:.2f} %") for c in st.changes]
+        _print(_table(rows))
+        _print("wrote " + ", ".join(str(p) for p in paths))
+        return 0
     raise ValueError(f"unknown validation suite {args.suite!r}; available: all, section, beam, robofly, "
-                     "sweep-rotation, hover-wake-ensemble")
+                     "sweep-rotation, hover-wake-ensemble, hover-step-convergence")
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -282,12 +314,15 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--record", default=None, metavar="PATH", help="record two clamped wingbeats at the trim (.rrd)")
     t.set_defaults(func=cmd_trim)
     v = sub.add_parser("validate", help="validation cases against their references, as PNG figures")
-    v.add_argument("suite", choices=["all", "section", "beam", "robofly", "sweep-rotation", "hover-wake-ensemble"],
+    v.add_argument("suite", choices=["all", "section", "beam", "robofly", "sweep-rotation", "hover-wake-ensemble",
+                                     "hover-step-convergence"],
                    help="all: every check and figure as one report (validation_report.md/.html/.json); section: "
                         "the 2-D point-vortex model; beam: the lumped wing beam; robofly: both aero "
                         "tiers on the Robofly (C_L, C_D vs cycle, translating wing, table); sweep-rotation: mean "
                         "lift vs rotation timing; hover-wake-ensemble: merged vs unmanaged 20-cycle 2-D hover wake "
-                        "over an ensemble of rotation phases (hours; resumable)")
+                        "over an ensemble of rotation phases (hours; resumable); hover-step-convergence: the "
+                        "unmanaged 20-cycle hover's mean forces at several time steps, over an ensemble (hours; "
+                        "resumable)")
     v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .; created by 'all')")
     v.add_argument("--quick", action="store_true", help="all: the cheap checks and figures only (seconds)")
     v.add_argument("--strict", action="store_true", help="all: exit with status 1 if any check fails; "
@@ -297,12 +332,14 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--managed", type=int, default=None, metavar="N", help="hover-wake-ensemble: members with a "
                    "managed run (default --pairs); those beyond --pairs run it alone (4-30 s each), for the managed "
                    "arm's own statistics: they do not enter the change (only complete pairs do)")
-    v.add_argument("--no-shipped-data", action="store_true", help="hover-wake-ensemble: ignore the members "
-                   "shipped with the package (run or resume from --out-dir alone)")
-    v.add_argument("--workers", type=int, default=1, help="hover-wake-ensemble: worker processes (default 1)")
+    v.add_argument("--no-shipped-data", action="store_true", help="hover-wake-ensemble, hover-step-convergence: ignore "
+                   "the members shipped with the package (run or resume from --out-dir alone)")
+    v.add_argument("--workers", type=int, default=1, help="hover-wake-ensemble, hover-step-convergence: worker "
+                   "processes (default 1)")
     v.add_argument("--timing", default="advanced", choices=["advanced", "symmetric", "delayed"],
-                   help="hover-wake-ensemble: rotation timing (default advanced)")
-    v.add_argument("--cycles", type=int, default=20, help="hover-wake-ensemble: cycles per run (default 20)")
+                   help="hover-wake-ensemble, hover-step-convergence: rotation timing (default advanced)")
+    v.add_argument("--cycles", type=int, default=20, help="hover-wake-ensemble, hover-step-convergence: cycles per "
+                   "run (default 20)")
     for name, kind, what in (("limit", int, "vortex count above which merging starts"),
                              ("hard", int, "vortex count above which merging no longer waits for the criterion"),
                              ("near", float, "protected distance from the plate and stroke, chords"),
@@ -312,6 +349,10 @@ def build_parser() -> argparse.ArgumentParser:
                              ("v0", float, "tolerance of Spalart's criterion (0: merges above the hard count only)")):
         v.add_argument(f"--merge-{name}", type=kind, default=None, help=f"hover-wake-ensemble: merge variant, "
                        f"{what} (default: the check's); re-uses the stored unmanaged runs")
+    v.add_argument("--members", type=int, default=None, help="hover-step-convergence: members per step count "
+                   "(default 50)")
+    v.add_argument("--steps", default=None, help="hover-step-convergence: steps per cycle, comma-separated, with 150 "
+                   "(default 75,150,300)")
     v.add_argument("--merge-core-growth", action="store_true", help="hover-wake-ensemble: merge variant, a merged "
                    "vortex takes the spread of what it absorbed as its core (Amalgamation.core_growth)")
     v.set_defaults(func=cmd_validate)

@@ -490,6 +490,19 @@ def stored_members(out_dir: str | Path, timing: str, cycles: int, steps_per_cycl
     return members, len(other - set(members))
 
 
+def run_summary(cl: np.ndarray, cd: np.ndarray, counts: np.ndarray, cycles: int,
+                steps_per_cycle: int) -> tuple[list, dict[str, list[float]]]:
+    """A record's entries for one hover run from its per-step lift and drag coefficients and vortex
+    counts: [mean C_L, max |C_L|, mean drag coefficient, max vortex count] over cycles 2 to ``cycles``
+    (the first is the start from rest), and the mean lift and drag coefficients of every cycle
+    ({"lift": [...], "drag": [...]}, 6 significant digits)."""
+    s = slice(steps_per_cycle, None)
+    values = [float(cl[s].mean()), float(np.abs(cl[s]).max()), float(cd[s].mean()), int(np.max(counts))]
+    per_cycle = [np.asarray(v[:cycles * steps_per_cycle]).reshape(cycles, steps_per_cycle).mean(axis=1)
+                 for v in (cl, cd)]
+    return values, {name: [float(f"{v:.6g}") for v in vals] for name, vals in zip(("lift", "drag"), per_cycle)}
+
+
 def run_member(timing: str, k: int, cycles: int, steps_per_cycle: int, merge: dict | None = None,
                unmanaged: dict | None = None, with_unmanaged: bool = True, managed: dict | None = None) -> dict:
     """One member: the managed and the unmanaged run with the rotation phase moved by k * PHASE_STEP.
@@ -534,12 +547,7 @@ def run_member(timing: str, k: int, cycles: int, steps_per_cycle: int, merge: di
             rec[key] = None
             rec[key + "_error"] = str(e)
             continue
-        s = slice(steps_per_cycle, None)  # the first cycle is the start from rest
-        rec[key] = [float(cl[s].mean()), float(np.abs(cl[s]).max()), float(cd[s].mean()), int(np.max(counts))]
-        per_cycle = [np.asarray(v[:cycles * steps_per_cycle]).reshape(cycles, steps_per_cycle).mean(axis=1)
-                     for v in (cl, cd)]
-        rec[key + "_cycles"] = {name: [float(f"{v:.6g}") for v in vals] for name, vals in zip(("lift", "drag"),
-                                                                                               per_cycle)}
+        rec[key], rec[key + "_cycles"] = run_summary(cl, cd, counts, cycles, steps_per_cycle)
         if is_managed:
             # S_MERGED counts every vortex removed, edge captures too (the hover has no wake decay)
             merged = int(sec.st[vk.S_MERGED] - sec.st[vk.S_CAPTURED])

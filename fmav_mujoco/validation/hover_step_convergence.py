@@ -1,0 +1,288 @@
+"""Time-step convergence of the 20-cycle 2-D hover's mean forces (``fmav validate hover-step-convergence``).
+
+The wake-management bar of issue 3 compares the merged and the unmanaged wake at one time step (150
+steps per cycle). This study asks the question beside it: how much does the unmanaged run's 20-cycle
+mean lift and drag (cycles 2 to 20, coefficients on U_max = pi f A0 and the chord, per unit span)
+move when the step is halved or doubled? The flow is chaotic (see :mod:`.hover_wake_ensemble`), so
+one run per step count says nothing; each step count is an arm of an ensemble of runs, member k with
+the rotation phase moved by k * :data:`PHASE_STEP` rad (1e-6: a thousand times the wake ensemble's
+ladder, so neighbouring members start further apart; over 1000 members the phase moves by 1e-3 rad,
+which moves a mean lift by about 1e-4 in C_L, far below the scatter). The same k at another step
+count is another flow, not a pair, but the estimator allows for any covariance over shared k.
+
+For every step count n other than the reference (:data:`REFERENCE_STEPS`, the wake ensemble's),
+
+    change = mean_k(C_L at n steps) / mean_k(C_L at the reference) - 1
+
+over the members complete (and not diverged) in every arm, with its standard error by the delta
+method (:func:`.hover_wake_ensemble._ratio_and_error`) and by batch means over 10 neighbouring k,
+and the same for the drag coefficient (the force opposing the stroke). Against the 3 % bar of the
+wake-management question: "within the bar" if the 95 % interval (Student's t at members - 1) lies
+inside +-3 %, "outside the bar" if wholly outside, else "undecided". It is not a check of the
+report: the question it answers is whether the bar is finer than the model's own step error.
+
+The delayed timing's study, declared on 2026-12-25 at 04:47 UTC before any run of it (two single
+runs, phase offset 3e-4 rad, not members, had been made to price the arms: mean C_L 0.151 at 75
+steps per cycle and 0.495 at 300, 17 s and 106 s; the 150-step ensemble mean is 0.278): arms of 75,
+150 and 300 steps per cycle, members k = 0, 1, ... run in order of k, 2 workers. One look, at the
+clock stop of 07:00 UTC on 2026-12-25, over the members complete in all three arms then, whatever
+their number (about 90 expected), with the verdicts above for 300 and for 75 against 150 steps. Read
+beside it, not part of the look: the 150-step arm against the 714 stored unmanaged runs of the wake
+ensemble (another phase ladder, the same setup), a check that the fresh arm samples the same flow.
+
+Runs are written one JSON line each as they finish (the file carries the timing and cycles; every
+record its step count, member k and the model's fingerprint, :func:`.hover_wake_ensemble.model_fingerprint`),
+so an interrupted study resumes; records with another fingerprint are ignored. Members shipped in
+:data:`.hover_wake_ensemble.DATA_DIR` are read as well.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, NamedTuple
+
+import numpy as np
+
+from . import hover_wake_ensemble as hwe
+
+PHASE_STEP = 1e-6
+REFERENCE_STEPS = 150
+DEFAULT_STEPS = (75, 150, 300)
+BAR = hwe.BAR
+
+
+def study_path(out_dir: str | Path, timing: str, cycles: int) -> Path:
+    """The JSON-lines file of one timing's study."""
+    return Path(out_dir) / f"hover_step_convergence_{timing}_{cycles}cycles.jsonl"
+
+
+def run_one(timing: str, k: int, cycles: int, steps_per_cycle: int) -> dict:
+    """One unmanaged run of member k (rotation phase moved by k * PHASE_STEP rad) at
+    ``steps_per_cycle``: a JSON-ready dict with k, steps_per_cycle, "unmanaged" ([mean C_L, max |C_L|,
+    mean drag coefficient, max vortex count] over cycles 2 to ``cycles``, or None with the message
+    under "unmanaged_error" if the run diverged), "unmanaged_cycles" (per-cycle means) and wall_s."""
+    from ..sim import SimulationDiverged
+    from .checks import _hover_wake_compute
+
+    rec: dict = {"k": int(k), "steps_per_cycle": int(steps_per_cycle)}
+    t0 = time.perf_counter()
+    try:
+        _, cl, cd, counts, _ = _hover_wake_compute(timing, False, cycles, steps_per_cycle, k * PHASE_STEP)
+        rec["unmanaged"], rec["unmanaged_cycles"] = hwe.run_summary(cl, cd, counts, cycles, steps_per_cycle)
+    except SimulationDiverged as e:
+        rec["unmanaged"] = None
+        rec["unmanaged_error"] = str(e)
+    rec["wall_s"] = time.perf_counter() - t0
+    return rec
+
+
+class _Job(NamedTuple):
+    timing: str
+    k: int
+    cycles: int
+    steps_per_cycle: int
+
+
+def _job(job: _Job) -> dict:
+    return run_one(*job)
+
+
+def load_runs(out_dir: str | Path, timing: str, cycles: int, model: str,
+              data_dirs: tuple[str | Path, ...] = (hwe.DATA_DIR,)) -> dict[tuple[int, int], dict]:
+    """The stored runs of this model fingerprint, keyed (steps_per_cycle, k); the out-dir's win over
+    the data dirs' (read first)."""
+    runs: dict[tuple[int, int], dict] = {}
+    for folder in hwe.store_dirs(out_dir, data_dirs):
+        for rec in hwe.load_members(study_path(folder, timing, cycles)):
+            if rec.get("model") == model and "steps_per_cycle" in rec:
+                runs[(int(rec["steps_per_cycle"]), int(rec["k"]))] = rec
+    return runs
+
+
+@dataclass
+class ArmChange:
+    """One step count against the reference over the common members: relative changes of the
+    ensemble means of C_L and of the drag coefficient, their SEs (delta method; ``*_batch``: batch
+    means over neighbouring k, nan below 2 blocks) and the verdicts against the bar."""
+
+    steps_per_cycle: int
+    lift: float
+    lift_se: float
+    lift_batch_se: float
+    drag: float
+    drag_se: float
+    drag_batch_se: float
+    lift_verdict: str
+    drag_verdict: str
+
+
+@dataclass
+class StudySummary:
+    """The study over the members complete in every arm: ``members`` their number, ``diverged`` the
+    members left out because a run diverged, per step count the ensemble means ``mean_lift`` /
+    ``mean_drag`` and their SEs, ``max_vortices`` the largest count of any run, and ``changes``
+    against the reference step count."""
+
+    timing: str
+    steps: tuple[int, ...]
+    reference: int
+    members: int
+    diverged: int
+    mean_lift: dict[int, float] = field(default_factory=dict)
+    lift_se: dict[int, float] = field(default_factory=dict)
+    mean_drag: dict[int, float] = field(default_factory=dict)
+    drag_se: dict[int, float] = field(default_factory=dict)
+    max_vortices: dict[int, int] = field(default_factory=dict)
+    changes: list[ArmChange] = field(default_factory=list)
+
+
+def _verdict(change: float, se: float, dof: float, bar: float) -> str:
+    v = hwe.verdict(change, se, bar, dof)
+    return {"pass": "within the bar", "fail": "outside the bar"}.get(v, v)
+
+
+def summarise_study(runs: dict[tuple[int, int], dict], timing: str, steps: tuple[int, ...] = DEFAULT_STEPS,
+                    reference: int = REFERENCE_STEPS, bar: float = BAR) -> StudySummary:
+    """The study's summary from stored runs keyed (steps_per_cycle, k); see the module docstring."""
+    if reference not in steps:
+        raise ValueError(f"the reference step count {reference} must be one of the steps {steps}")
+    ks = sorted(set.intersection(*({k for (n, k) in runs if n == s} for s in steps)))
+    bad = {k for k in ks if any(runs[(s, k)].get("unmanaged") is None for s in steps)}
+    good = [k for k in ks if k not in bad]
+    out = StudySummary(timing, tuple(steps), reference, len(good), len(bad))
+    arms = {s: {k: runs[(s, k)]["unmanaged"] for k in good} for s in steps}
+    for s in steps:
+        lifts = np.array([v[0] for v in arms[s].values()])
+        drags = np.array([v[2] for v in arms[s].values()])
+        out.mean_lift[s] = float(lifts.mean()) if lifts.size else math.nan
+        out.mean_drag[s] = float(drags.mean()) if drags.size else math.nan
+        out.lift_se[s] = float(lifts.std(ddof=1) / math.sqrt(lifts.size)) if lifts.size > 1 else math.inf
+        out.drag_se[s] = float(drags.std(ddof=1) / math.sqrt(drags.size)) if drags.size > 1 else math.inf
+        out.max_vortices[s] = int(max((v[3] for v in arms[s].values()), default=0))
+    dof = len(good) - 1
+    for s in steps:
+        if s == reference:
+            continue
+        res = []
+        for col in (0, 2):
+            m = {k: v[col] for k, v in arms[s].items()}
+            u = {k: v[col] for k, v in arms[reference].items()}
+            change, se, _, _ = hwe._ratio_and_error(m, u)
+            res.append((change, se, hwe.batch_means_error(m, u)))
+        (lc, ls, lb), (dc, ds, db) = res
+        out.changes.append(ArmChange(s, lc, ls, lb, dc, ds, db, _verdict(lc, ls, dof, bar), _verdict(dc, ds, dof, bar)))
+    return out
+
+
+def run_study(out_dir: str | Path, timing: str = "delayed", members: int = 50, cycles: int = 20,
+              steps: tuple[int, ...] = DEFAULT_STEPS, workers: int = 1,
+              progress: Callable[[str], None] | None = None,
+              data_dirs: tuple[str | Path, ...] = (hwe.DATA_DIR,)) -> tuple[StudySummary, list[Path]]:
+    """Run (or resume) members k = 0 .. members - 1 at every step count in ``steps`` (each member's
+    runs one after another, the dearest first, so the arms stay level when the study is stopped),
+    append each run to the study file in ``out_dir`` as it finishes, write the figure there and return
+    the summary and the paths.
+
+    Raises:
+        ValueError: for an unknown timing, members < 2, cycles < 2, a step count < 8, fewer than two
+            step counts, the reference step count (150) missing, or workers < 1.
+    """
+    from . import references as ref
+
+    if timing not in ref.WANG_HOVER_PHASES:
+        raise ValueError(f"timing = {timing!r}; allowed: {sorted(ref.WANG_HOVER_PHASES)}")
+    for name, value, low in (("members", members, 2), ("cycles", cycles, 2), ("workers", workers, 1)):
+        if int(value) != value or value < low:
+            raise ValueError(f"{name} = {value!r} must be an integer >= {low}")
+    steps = tuple(sorted({int(s) for s in steps}))
+    if len(steps) < 2 or any(s < 8 for s in steps):
+        raise ValueError(f"steps = {steps}: at least two step counts per cycle, each >= 8")
+    if REFERENCE_STEPS not in steps:
+        raise ValueError(f"steps = {steps} must include the reference, {REFERENCE_STEPS} steps per cycle")
+    say = progress or (lambda msg: None)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = study_path(out, timing, cycles)
+    model = hwe.model_fingerprint(timing)
+    runs = load_runs(out, timing, cycles, model, data_dirs)
+    if path.exists() and path.stat().st_size and not path.read_bytes().endswith(b"\n"):
+        with path.open("a") as f:
+            f.write("\n")  # end a line torn by an interrupted write
+    jobs = [_Job(timing, k, int(cycles), s) for k in range(int(members)) for s in reversed(steps)
+            if (s, k) not in runs]
+    say(f"hover step convergence ({timing}, {cycles} cycles, steps per cycle {', '.join(map(str, steps))}): "
+        f"{len(runs)} runs stored, {len(jobs)} to run on {workers} worker(s); at 20 cycles an unmanaged run "
+        "takes about 15 s (75 steps), 45 s (150) and 100 s (300) of one core here")
+    t0 = time.perf_counter()
+    done = 0
+
+    def finished(rec: dict) -> None:
+        nonlocal done
+        rec["model"] = model
+        runs[(rec["steps_per_cycle"], rec["k"])] = rec
+        with path.open("a") as f:
+            f.write(json.dumps(rec) + "\n")
+        done += 1
+        s = summarise_study(runs, timing, steps)
+        lifts = ", ".join(f"{n}: {s.mean_lift[n]:.4f}" for n in steps)
+        say(f"  {done}/{len(jobs)} k={rec['k']} at {rec['steps_per_cycle']} steps ({rec['wall_s']:.0f} s): "
+            f"{s.members} members complete, mean C_L {lifts}; elapsed {time.perf_counter() - t0:.0f} s")
+
+    if workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            finished(run_one(*job))
+    elif jobs:
+        from .._pool import run_spawned
+
+        run_spawned(_job, jobs, workers, finished, initializer=hwe._init_worker)
+    summary = summarise_study(runs, timing, steps)
+    fig = plot_study(summary, runs, path.with_suffix(".png"))
+    return summary, [path, fig]
+
+
+def cycle_means(runs: dict[tuple[int, int], dict], steps_per_cycle: int,
+                ks: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per cycle, the ensemble mean of C_L and of the drag coefficient over members ``ks`` at one step
+    count, and their SEs (arrays over the cycles, the first included)."""
+    lift = np.array([runs[(steps_per_cycle, k)]["unmanaged_cycles"]["lift"] for k in ks])
+    drag = np.array([runs[(steps_per_cycle, k)]["unmanaged_cycles"]["drag"] for k in ks])
+    n = max(len(ks), 2)
+    return (lift.mean(axis=0), lift.std(axis=0, ddof=1) / math.sqrt(n),
+            drag.mean(axis=0), drag.std(axis=0, ddof=1) / math.sqrt(n))
+
+
+def plot_study(summary: StudySummary, runs: dict[tuple[int, int], dict], png_path: Path) -> Path:
+    """Per-cycle ensemble mean C_L and drag coefficient (+- 1 SE bands) of every step count, over the
+    members complete in every arm."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ks = sorted(set.intersection(*({k for (n, k) in runs if n == s} for s in summary.steps)))
+    ks = [k for k in ks if all(runs[(s, k)].get("unmanaged") is not None for s in summary.steps)]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for s in summary.steps:
+        if len(ks) < 2:
+            break
+        lm, ls, dm, ds = cycle_means(runs, s, ks)
+        cyc = np.arange(1, lm.size + 1)
+        for ax, mean, se, what in ((axes[0], lm, ls, summary.mean_lift[s]), (axes[1], dm, ds, summary.mean_drag[s])):
+            line, = ax.plot(cyc, mean, marker="o", ms=3, label=f"{s} steps per cycle (cycles 2-{cyc[-1]}: {what:.3f})")
+            ax.fill_between(cyc, mean - se, mean + se, color=line.get_color(), alpha=0.2)
+    axes[0].set_ylabel("cycle-mean C_L (on U_max)")
+    axes[1].set_ylabel("cycle-mean drag coefficient")
+    for ax in axes:
+        ax.set_xlabel("cycle")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"2-D hover ({summary.timing} rotation), unmanaged wake: time-step convergence over "
+                 f"{summary.members} members (+-1 SE)")
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=110)
+    plt.close(fig)
+    return png_path
