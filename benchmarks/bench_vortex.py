@@ -4,11 +4,11 @@ Cases (same targets and sources, all in one run): the project's blocked kernel o
 straightforward numba double loop (complex arithmetic, target-outer) on 1 thread and parallel over
 targets; a pure-numpy broadcast version. A pair is one target against one source (a vortex or an
 image); a step with N free vortices evaluates 2 N^2 pairs. The machine bound: a pair costs one
-division, so cores x the divisions per second of one core, measured in the same run by a loop that
-does nothing but divide (packed, as the compiler emits it for this CPU; float64 and float32 apart).
-The bound that used to be printed, cores x clock x 8 lanes / 16 cycles, assumed one CPU's division
-throughput; the kernel exceeded it on a later one. Then whole section steps per second at 150, 500,
-2000 and 8000 vortices.
+division, so the CPUs x the divisions per second of one, measured in the same run by a loop of
+packed divisions with nothing else but their loads and sum (as the compiler emits it for this CPU;
+float64 and float32 apart). The bound printed before, cores x clock x 8 lanes / 16 cycles, assumed
+one CPU's division throughput; the kernel exceeded it on a later one. Then whole section steps per
+second at 150, 500, 2000 and 8000 vortices.
 """
 
 from __future__ import annotations
@@ -47,22 +47,34 @@ def numpy_pairs(tz, d2, sz, sg, out, chunk=256):
 
 @njit(cache=True, fastmath=False, error_model="numpy")
 def _divide_only(x, acc, passes):
-    """acc_i += 1 / (x_i + p) for p = 0 .. passes-1: one division per element and pass, nothing else
-    worth counting (the denominator changes every pass, so no division can be hoisted). The numpy
-    error model leaves out the zero test that would keep the loop scalar, as in the pair kernel."""
+    """acc_i += 1 / (x_i + shift_p) for passes p = 0 .. passes-1: one division per element and pass,
+    beside it only the loads, store and adds of the sum (the denominator changes every pass, so no
+    division can be hoisted). The numpy error model leaves out the zero test that would keep the loop
+    scalar, as in the pair kernel; LLVM packs the divisions as it does there (vdivpd / vdivps on zmm
+    here)."""
     one = x.dtype.type(1.0)  # a float64 literal would promote float32 rows to float64 division
     for p in range(passes):
-        shift = x.dtype.type(p)
+        shift = x.dtype.type(0.1 + 0.125 * (p % 8))
         for i in range(x.size):
             acc[i] += one / (x[i] + shift)
 
 
-def division_rate(dtype=np.float64, size: int = 1024, passes: int = 4000, repeats: int = 5) -> float:
-    """Divisions per second on one core, float64 or float32: the best of ``repeats`` timed loops of
-    ``_divide_only`` over ``size`` elements (in L1 cache) and ``passes`` passes."""
-    x = (np.arange(size) % 7 + 1.0).astype(dtype)
+def division_rate(dtype=np.float64, size: int = 1024, repeat_time: float = 0.05, repeats: int = 5) -> float:
+    """Divisions per second on one core, float64 or float32: ``_divide_only`` over ``size`` elements
+    (in L1 cache, random in [1, 2)), the best of ``repeats`` timed calls of at least ``repeat_time`` s
+    each (a bound is the best the core does; a mean would fold the machine's noise into it). The
+    loop's loads and adds share the core with the divisions, so on a machine where they and not the
+    divider set the pace the bound is low; a kernel far below it is not division-bound."""
+    x = (1.0 + np.random.default_rng(1).random(size)).astype(dtype)
     acc = np.zeros(size, dtype)
     _divide_only(x, acc, 1)
+    passes = 64
+    while True:  # passes enough for one call to take repeat_time
+        t0 = time.perf_counter()
+        _divide_only(x, acc, passes)
+        if time.perf_counter() - t0 >= repeat_time:
+            break
+        passes *= 2
     best = math.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -123,14 +135,15 @@ def run(quick: bool = False) -> dict[str, float]:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     div = {False: division_rate(np.float64), True: division_rate(np.float32)}
     print(f"\nvortex pair kernel: {n} targets x {sz.size} sources; machine bound, one division per pair: "
-          f"{div[False]:.3g} float64 / {div[True]:.3g} float32 divisions/s on one core (measured) x {cores} cores")
+          f"{div[False]:.3g} float64 / {div[True]:.3g} float32 divisions/s on one core (measured) x {cores} CPUs")
     print(f"{'case':<36} {'pairs/s':>10} {'x naive 1 thread':>17} {'of bound':>9}")
     base = rates["naive numba loop, 1 thread"]
     for k, v in rates.items():
         nt, f32 = used[k]
         bound = min(nt, cores) * div[f32]
         print(f"{k:<36} {v:10.3g} {v / base:17.2f} {v / bound:9.2f}")
-    print("(of bound: against the divisions per second of the cores the case runs on, in its precision)")
+    print("(of bound: against the divisions per second of the CPUs the case runs on, in its precision; on a "
+          "machine with two hardware threads per core the bound of two threads is too high)")
 
     print("\nsection steps per second (forward Euler, both edges shedding, no merging)")
     print(f"{'vortices':>9} {'steps/s':>10} {'pairs/s':>10}")

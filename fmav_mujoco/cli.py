@@ -194,25 +194,34 @@ def cmd_validate(args: argparse.Namespace) -> int:
         _print("wrote " + ", ".join(str(p) for p in paths))
         return 1 if (args.strict and s.verdict != "pass") else 0
     if args.suite == "hover-step-convergence":
-        from .validation.hover_step_convergence import DEFAULT_STEPS, run_study
-        from .validation.hover_wake_ensemble import DATA_DIR
+        from .validation.hover_step_convergence import DEFAULT_STEPS, against_wake_ensemble, load_runs, run_study
+        from .validation.hover_wake_ensemble import DATA_DIR, model_fingerprint
 
         steps = DEFAULT_STEPS if args.steps is None else _int_list(args.steps, "--steps")
+        data_dirs = () if args.no_shipped_data else (DATA_DIR,)
         st, paths = run_study(args.out_dir, timing=args.timing, members=50 if args.members is None else args.members,
                               cycles=args.cycles, steps=steps, workers=args.workers, progress=_print,
-                              data_dirs=() if args.no_shipped_data else (DATA_DIR,))
+                              data_dirs=data_dirs)
+
+        def pct(v: float, se: float) -> str:
+            return f"{100 * v:+.2f} % +- {100 * se:.2f} %" if math.isfinite(v) and math.isfinite(se) else "-"
+
         rows = [("members complete in every arm", f"{st.members} (left out, a run diverged: {st.diverged})")]
         rows += [(f"{n} steps per cycle: mean C_L / drag coefficient",
                   f"{st.mean_lift[n]:.4f} +- {st.lift_se[n]:.4f} / {st.mean_drag[n]:.4f} +- {st.drag_se[n]:.4f} "
-                  f"(1 SE); most vortices {st.max_vortices[n]}")
-                 for n in st.steps]
+                  f"(1 SE); most vortices {st.max_vortices[n]}" if st.members >= 2 else "-") for n in st.steps]
         rows += [(f"{c.steps_per_cycle} against {st.reference} steps: lift / drag change",
-                  f"{100 * c.lift:+.2f} % +- {100 * c.lift_se:.2f} % ({c.lift_verdict}) / {100 * c.drag:+.2f} % +- "
-                  f"{100 * c.drag_se:.2f} % ({c.drag_verdict}); 1 SE, batch means +- {100 * c.lift_batch_se:.2f} % / "
-                  f"+- {100 * c.drag_batch_se:.2f} %") for c in st.changes]
+                  f"{pct(c.lift, c.lift_se)} ({c.lift_verdict}) / {pct(c.drag, c.drag_se)} ({c.drag_verdict}); "
+                  f"1 SE, batch means +- {100 * c.lift_batch_se:.2f} % / +- {100 * c.drag_batch_se:.2f} %")
+                 for c in st.changes]
+        runs = load_runs(args.out_dir, args.timing, args.cycles, model_fingerprint(args.timing), data_dirs)
+        chk = against_wake_ensemble(runs, st, args.cycles, args.out_dir, model_fingerprint(args.timing), data_dirs)
+        rows.append((f"{st.reference}-step arm against the wake ensemble's {chk.runs} stored unmanaged runs",
+                     f"lift {pct(chk.lift, chk.lift_se)}, drag {pct(chk.drag, chk.drag_se)} (1 SE; no pairs)"))
         _print(_table(rows))
         _print("wrote " + ", ".join(str(p) for p in paths))
-        return 0
+        within = all(c.lift_verdict == c.drag_verdict == "within the bar" for c in st.changes)
+        return 1 if (args.strict and not within) else 0
     raise ValueError(f"unknown validation suite {args.suite!r}; available: all, section, beam, robofly, "
                      "sweep-rotation, hover-wake-ensemble, hover-step-convergence")
 
@@ -326,7 +335,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .; created by 'all')")
     v.add_argument("--quick", action="store_true", help="all: the cheap checks and figures only (seconds)")
     v.add_argument("--strict", action="store_true", help="all: exit with status 1 if any check fails; "
-                   "hover-wake-ensemble: unless the verdict is pass")
+                   "hover-wake-ensemble: unless the verdict is pass; hover-step-convergence: unless every "
+                   "change is within the bar")
     v.add_argument("--pairs", type=int, default=70, help="hover-wake-ensemble: members with both runs (default 70, "
                    "~3 min of one core each)")
     v.add_argument("--managed", type=int, default=None, metavar="N", help="hover-wake-ensemble: members with a "
@@ -349,8 +359,8 @@ def build_parser() -> argparse.ArgumentParser:
                              ("v0", float, "tolerance of Spalart's criterion (0: merges above the hard count only)")):
         v.add_argument(f"--merge-{name}", type=kind, default=None, help=f"hover-wake-ensemble: merge variant, "
                        f"{what} (default: the check's); re-uses the stored unmanaged runs")
-    v.add_argument("--members", type=int, default=None, help="hover-step-convergence: members per step count "
-                   "(default 50)")
+    v.add_argument("--members", type=int, default=None, help="hover-step-convergence: members k = 0 .. N-1 to "
+                   "run at every step count (default 50; the summary takes every stored member)")
     v.add_argument("--steps", default=None, help="hover-step-convergence: steps per cycle, comma-separated, with 150 "
                    "(default 75,150,300)")
     v.add_argument("--merge-core-growth", action="store_true", help="hover-wake-ensemble: merge variant, a merged "

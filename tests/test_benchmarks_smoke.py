@@ -12,5 +12,6 @@ def test_benchmarks_quick_run():
                          timeout=600)
     assert out.returncode == 0, out.stderr
     assert "x bare mj_step" in out.stdout and "pairs/s" in out.stdout
+    assert "divisions/s on one core (measured)" in out.stdout
     assert "recorded / unrecorded" in out.stdout
     assert "vortex tier in the loop" in out.stdout

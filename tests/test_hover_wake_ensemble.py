@@ -517,7 +517,8 @@ def test_reuse_comes_from_any_variant_of_the_same_setup_and_model_only(tmp_path)
 @pytest.mark.parametrize("option", [["--merge-limit", "600"], ["--managed", "9"], ["--no-shipped-data"]])
 def test_ensemble_options_belong_to_the_ensemble_suite(capsys, option):
     assert cli.main(["validate", "beam", *option]) == 2
-    assert "apply to the hover-wake-ensemble suite only" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "hover-wake-ensemble" in err and "suite" in err and "only" in err and option[0].split("-")[2] in err
 
 
 def test_managed_runs_alone_are_completed_into_pairs_later(tmp_path):

@@ -31,9 +31,13 @@ beside it, not part of the look: the 150-step arm against the 714 stored unmanag
 ensemble (another phase ladder, the same setup), a check that the fresh arm samples the same flow.
 
 Runs are written one JSON line each as they finish (the file carries the timing and cycles; every
-record its step count, member k and the model's fingerprint, :func:`.hover_wake_ensemble.model_fingerprint`),
-so an interrupted study resumes; records with another fingerprint are ignored. Members shipped in
-:data:`.hover_wake_ensemble.DATA_DIR` are read as well.
+record its step count, member k, its phase offset in rad and the model's fingerprint,
+:func:`.hover_wake_ensemble.model_fingerprint`), so an interrupted study resumes; records with another
+fingerprint or another phase offset for their k are ignored (the records of the first study, run
+before the offset was stored, lack it: they ran on the 1e-6 rad ladder). Of two records of one run
+the later wins (under one fingerprint they are the same run). Members shipped in
+:data:`.hover_wake_ensemble.DATA_DIR` are read as well. A run that diverged, or a stored value that
+is not finite, leaves its member out of every arm (counted as ``diverged``).
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ import numpy as np
 from . import hover_wake_ensemble as hwe
 
 PHASE_STEP = 1e-6
+_FIRST_LADDER = 1e-6  # the phase step of records that do not store their phase offset
 REFERENCE_STEPS = 150
 DEFAULT_STEPS = (75, 150, 300)
 BAR = hwe.BAR
@@ -68,7 +73,7 @@ def run_one(timing: str, k: int, cycles: int, steps_per_cycle: int) -> dict:
     from ..sim import SimulationDiverged
     from .checks import _hover_wake_compute
 
-    rec: dict = {"k": int(k), "steps_per_cycle": int(steps_per_cycle)}
+    rec: dict = {"k": int(k), "steps_per_cycle": int(steps_per_cycle), "phase_offset": k * PHASE_STEP}
     t0 = time.perf_counter()
     try:
         _, cl, cd, counts, _ = _hover_wake_compute(timing, False, cycles, steps_per_cycle, k * PHASE_STEP)
@@ -93,20 +98,39 @@ def _job(job: _Job) -> dict:
 
 def load_runs(out_dir: str | Path, timing: str, cycles: int, model: str,
               data_dirs: tuple[str | Path, ...] = (hwe.DATA_DIR,)) -> dict[tuple[int, int], dict]:
-    """The stored runs of this model fingerprint, keyed (steps_per_cycle, k); the out-dir's win over
-    the data dirs' (read first)."""
+    """The stored runs of this model fingerprint and this phase ladder, keyed (steps_per_cycle, k); the
+    out-dir's win over the data dirs' (read first), a later record over an earlier one."""
     runs: dict[tuple[int, int], dict] = {}
     for folder in hwe.store_dirs(out_dir, data_dirs):
         for rec in hwe.load_members(study_path(folder, timing, cycles)):
-            if rec.get("model") == model and "steps_per_cycle" in rec:
-                runs[(int(rec["steps_per_cycle"]), int(rec["k"]))] = rec
+            if rec.get("model") != model or "steps_per_cycle" not in rec:
+                continue
+            k = int(rec["k"])
+            if not math.isclose(rec.get("phase_offset", k * _FIRST_LADDER), k * PHASE_STEP, rel_tol=1e-12,
+                                abs_tol=0.0):
+                continue
+            runs[(int(rec["steps_per_cycle"]), k)] = rec
     return runs
+
+
+def _finite(rec: dict) -> bool:
+    """A run that finished with finite mean lift and drag."""
+    v = rec.get("unmanaged")
+    return v is not None and math.isfinite(v[0]) and math.isfinite(v[2])
+
+
+def complete_members(runs: dict[tuple[int, int], dict], steps: tuple[int, ...]) -> tuple[list[int], list[int]]:
+    """(the members k with a finite run in every arm of ``steps``, in order; the members with a run
+    that diverged or is not finite in any arm, whether or not their other arms are done)."""
+    bad = sorted({k for (n, k), rec in runs.items() if n in steps and not _finite(rec)})
+    have = set.intersection(*({k for (n, k) in runs if n == s} for s in steps))
+    return sorted(have - set(bad)), bad
 
 
 @dataclass
 class ArmChange:
     """One step count against the reference over the common members: relative changes of the
-    ensemble means of C_L and of the drag coefficient, their SEs (delta method; ``*_batch``: batch
+    ensemble means of C_L and of the drag coefficient, their SEs (delta method; ``*_batch_se``: batch
     means over neighbouring k, nan below 2 blocks) and the verdicts against the bar."""
 
     steps_per_cycle: int
@@ -123,7 +147,7 @@ class ArmChange:
 @dataclass
 class StudySummary:
     """The study over the members complete in every arm: ``members`` their number, ``diverged`` the
-    members left out because a run diverged, per step count the ensemble means ``mean_lift`` /
+    members left out because a run of any arm diverged, per step count the ensemble means ``mean_lift`` /
     ``mean_drag`` and their SEs, ``max_vortices`` the largest count of any run, and ``changes``
     against the reference step count."""
 
@@ -147,12 +171,11 @@ def _verdict(change: float, se: float, dof: float, bar: float) -> str:
 
 def summarise_study(runs: dict[tuple[int, int], dict], timing: str, steps: tuple[int, ...] = DEFAULT_STEPS,
                     reference: int = REFERENCE_STEPS, bar: float = BAR) -> StudySummary:
-    """The study's summary from stored runs keyed (steps_per_cycle, k); see the module docstring."""
+    """The study's summary from stored runs keyed (steps_per_cycle, k), over every stored member
+    complete in every arm; see the module docstring."""
     if reference not in steps:
         raise ValueError(f"the reference step count {reference} must be one of the steps {steps}")
-    ks = sorted(set.intersection(*({k for (n, k) in runs if n == s} for s in steps)))
-    bad = {k for k in ks if any(runs[(s, k)].get("unmanaged") is None for s in steps)}
-    good = [k for k in ks if k not in bad]
+    good, bad = complete_members(runs, steps)
     out = StudySummary(timing, tuple(steps), reference, len(good), len(bad))
     arms = {s: {k: runs[(s, k)]["unmanaged"] for k in good} for s in steps}
     for s in steps:
@@ -178,18 +201,51 @@ def summarise_study(runs: dict[tuple[int, int], dict], timing: str, steps: tuple
     return out
 
 
-def run_study(out_dir: str | Path, timing: str = "delayed", members: int = 50, cycles: int = 20,
+@dataclass
+class EnsembleCheck:
+    """The study's reference arm against the wake ensemble's stored unmanaged runs of the same setup
+    (another phase ladder, so no pairs): ``runs`` of the ensemble, the relative change of the study
+    arm's mean C_L (``lift``) and drag coefficient (``drag``) over the ensemble's, with SEs."""
+
+    runs: int
+    lift: float
+    lift_se: float
+    drag: float
+    drag_se: float
+
+
+def against_wake_ensemble(runs: dict[tuple[int, int], dict], summary: StudySummary, cycles: int,
+                          out_dir: str | Path, model: str,
+                          data_dirs: tuple[str | Path, ...] = (hwe.DATA_DIR,)) -> EnsembleCheck:
+    """The check beside the study (module docstring): its members complete in every arm at the
+    reference step count against every finite unmanaged run of the wake ensemble stored for this
+    timing, cycles and step count under ``model``."""
+    good, _ = complete_members(runs, summary.steps)
+    stored = hwe.stored_unmanaged(out_dir, summary.timing, cycles, summary.reference, model, data_dirs)
+    ens = {k: v["unmanaged"] for k, v in stored.items() if v.get("unmanaged") is not None}
+    ens = {k: v for k, v in ens.items() if math.isfinite(v[0]) and math.isfinite(v[2])}
+    res = []
+    for col in (0, 2):
+        mine = {("study", k): runs[(summary.reference, k)]["unmanaged"][col] for k in good}
+        theirs = {("ensemble", k): v[col] for k, v in ens.items()}  # distinct keys: no member is a pair
+        change, se, _, _ = hwe._ratio_and_error(mine, theirs)
+        res.append((change, se))
+    return EnsembleCheck(len(ens), res[0][0], res[0][1], res[1][0], res[1][1])
+
+
+def run_study(out_dir: str | Path, timing: str = "advanced", members: int = 50, cycles: int = 20,
               steps: tuple[int, ...] = DEFAULT_STEPS, workers: int = 1,
               progress: Callable[[str], None] | None = None,
               data_dirs: tuple[str | Path, ...] = (hwe.DATA_DIR,)) -> tuple[StudySummary, list[Path]]:
     """Run (or resume) members k = 0 .. members - 1 at every step count in ``steps`` (each member's
     runs one after another, the dearest first, so the arms stay level when the study is stopped),
     append each run to the study file in ``out_dir`` as it finishes, write the figure there and return
-    the summary and the paths.
+    the summary and the paths. The summary is over every stored member complete in every arm, k >=
+    ``members`` included (from an earlier, longer study).
 
     Raises:
-        ValueError: for an unknown timing, members < 2, cycles < 2, a step count < 8, fewer than two
-            step counts, the reference step count (150) missing, or workers < 1.
+        ValueError: for an unknown timing, members < 2, cycles < 2, a step count that is not an integer
+            >= 8, fewer than two step counts, the reference step count (150) missing, or workers < 1.
     """
     from . import references as ref
 
@@ -198,9 +254,11 @@ def run_study(out_dir: str | Path, timing: str = "delayed", members: int = 50, c
     for name, value, low in (("members", members, 2), ("cycles", cycles, 2), ("workers", workers, 1)):
         if int(value) != value or value < low:
             raise ValueError(f"{name} = {value!r} must be an integer >= {low}")
+    if any(int(s) != s or s < 8 for s in steps):
+        raise ValueError(f"steps = {tuple(steps)}: every step count per cycle must be an integer >= 8")
     steps = tuple(sorted({int(s) for s in steps}))
-    if len(steps) < 2 or any(s < 8 for s in steps):
-        raise ValueError(f"steps = {steps}: at least two step counts per cycle, each >= 8")
+    if len(steps) < 2:
+        raise ValueError(f"steps = {steps}: at least two step counts per cycle, to compare")
     if REFERENCE_STEPS not in steps:
         raise ValueError(f"steps = {steps} must include the reference, {REFERENCE_STEPS} steps per cycle")
     say = progress or (lambda msg: None)
@@ -214,8 +272,9 @@ def run_study(out_dir: str | Path, timing: str = "delayed", members: int = 50, c
             f.write("\n")  # end a line torn by an interrupted write
     jobs = [_Job(timing, k, int(cycles), s) for k in range(int(members)) for s in reversed(steps)
             if (s, k) not in runs]
+    stored = sum(1 for (n, k) in runs if n in steps and k < members)
     say(f"hover step convergence ({timing}, {cycles} cycles, steps per cycle {', '.join(map(str, steps))}): "
-        f"{len(runs)} runs stored, {len(jobs)} to run on {workers} worker(s); at 20 cycles an unmanaged run "
+        f"{stored} of its runs stored, {len(jobs)} to run on {workers} worker(s); at 20 cycles an unmanaged run "
         "takes about 15 s (75 steps), 45 s (150) and 100 s (300) of one core here")
     t0 = time.perf_counter()
     done = 0
@@ -228,7 +287,7 @@ def run_study(out_dir: str | Path, timing: str = "delayed", members: int = 50, c
             f.write(json.dumps(rec) + "\n")
         done += 1
         s = summarise_study(runs, timing, steps)
-        lifts = ", ".join(f"{n}: {s.mean_lift[n]:.4f}" for n in steps)
+        lifts = ", ".join(f"{n}: {s.mean_lift[n]:.4f}" if s.members else f"{n}: -" for n in steps)
         say(f"  {done}/{len(jobs)} k={rec['k']} at {rec['steps_per_cycle']} steps ({rec['wall_s']:.0f} s): "
             f"{s.members} members complete, mean C_L {lifts}; elapsed {time.perf_counter() - t0:.0f} s")
 
@@ -246,11 +305,13 @@ def run_study(out_dir: str | Path, timing: str = "delayed", members: int = 50, c
 
 def cycle_means(runs: dict[tuple[int, int], dict], steps_per_cycle: int,
                 ks: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Per cycle, the ensemble mean of C_L and of the drag coefficient over members ``ks`` at one step
-    count, and their SEs (arrays over the cycles, the first included)."""
+    """Per cycle, the ensemble mean of C_L and of the drag coefficient over members ``ks`` (at least 2)
+    at one step count, and their SEs (arrays over the cycles, the first included)."""
+    if len(ks) < 2:
+        raise ValueError(f"cycle means need at least 2 members, got {len(ks)}")
     lift = np.array([runs[(steps_per_cycle, k)]["unmanaged_cycles"]["lift"] for k in ks])
     drag = np.array([runs[(steps_per_cycle, k)]["unmanaged_cycles"]["drag"] for k in ks])
-    n = max(len(ks), 2)
+    n = len(ks)
     return (lift.mean(axis=0), lift.std(axis=0, ddof=1) / math.sqrt(n),
             drag.mean(axis=0), drag.std(axis=0, ddof=1) / math.sqrt(n))
 
@@ -263,12 +324,9 @@ def plot_study(summary: StudySummary, runs: dict[tuple[int, int], dict], png_pat
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ks = sorted(set.intersection(*({k for (n, k) in runs if n == s} for s in summary.steps)))
-    ks = [k for k in ks if all(runs[(s, k)].get("unmanaged") is not None for s in summary.steps)]
+    ks, _ = complete_members(runs, summary.steps)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for s in summary.steps:
-        if len(ks) < 2:
-            break
+    for s in summary.steps if len(ks) >= 2 else ():
         lm, ls, dm, ds = cycle_means(runs, s, ks)
         cyc = np.arange(1, lm.size + 1)
         for ax, mean, se, what in ((axes[0], lm, ls, summary.mean_lift[s]), (axes[1], dm, ds, summary.mean_drag[s])):
@@ -279,7 +337,10 @@ def plot_study(summary: StudySummary, runs: dict[tuple[int, int], dict], png_pat
     for ax in axes:
         ax.set_xlabel("cycle")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        if len(ks) >= 2:
+            ax.legend(fontsize=8)
+        else:
+            ax.text(0.5, 0.5, "fewer than 2 members complete in every arm", ha="center", transform=ax.transAxes)
     fig.suptitle(f"2-D hover ({summary.timing} rotation), unmanaged wake: time-step convergence over "
                  f"{summary.members} members (+-1 SE)")
     fig.tight_layout()

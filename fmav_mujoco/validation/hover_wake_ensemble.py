@@ -493,9 +493,9 @@ def stored_members(out_dir: str | Path, timing: str, cycles: int, steps_per_cycl
 def run_summary(cl: np.ndarray, cd: np.ndarray, counts: np.ndarray, cycles: int,
                 steps_per_cycle: int) -> tuple[list, dict[str, list[float]]]:
     """A record's entries for one hover run from its per-step lift and drag coefficients and vortex
-    counts: [mean C_L, max |C_L|, mean drag coefficient, max vortex count] over cycles 2 to ``cycles``
-    (the first is the start from rest), and the mean lift and drag coefficients of every cycle
-    ({"lift": [...], "drag": [...]}, 6 significant digits)."""
+    counts: [mean C_L, max |C_L|, mean drag coefficient] over cycles 2 to ``cycles`` (the first is the
+    start from rest) and the largest vortex count of the whole run, and the mean lift and drag
+    coefficients of every cycle ({"lift": [...], "drag": [...]}, 6 significant digits)."""
     s = slice(steps_per_cycle, None)
     values = [float(cl[s].mean()), float(np.abs(cl[s]).max()), float(cd[s].mean()), int(np.max(counts))]
     per_cycle = [np.asarray(v[:cycles * steps_per_cycle]).reshape(cycles, steps_per_cycle).mean(axis=1)
