@@ -29,6 +29,13 @@ clock stop of 07:00 UTC on 2026-12-25, over the members complete in all three ar
 their number (about 90 expected), with the verdicts above for 300 and for 75 against 150 steps. Read
 beside it, not part of the look: the 150-step arm against the 714 stored unmanaged runs of the wake
 ensemble (another phase ladder, the same setup), a check that the fresh arm samples the same flow.
+How the outcome will be read, written at 05:30 UTC before any result was seen: "outside the bar"
+for 300 against 150 steps means that the delayed timing's 20-cycle mean force at the wake
+ensemble's step carries a step error larger than the 3 % bar on merging, so that bar tests the
+merge against one discretisation, not against the flow the model converges to; it stays issue 3's
+bar as written, and the finding goes to the issue's owner. "Within the bar" means the step is fine
+enough for the bar to be read as accuracy. "Undecided" bounds the step error by its interval. The
+75-step arm is read the same way, as the error of a step twice as coarse.
 
 Runs are written one JSON line each as they finish (the file carries the timing and cycles; every
 record its step count, member k, its phase offset in rad and the model's fingerprint,
