@@ -160,3 +160,17 @@ def test_cli_study_prints_the_changes(tmp_path, capsys):
     assert "--steps = '75;150': expected integers" in capsys.readouterr().err
     assert cli.main(["validate", "section", "--members", "3", "--out-dir", str(tmp_path)]) == 2
     assert "hover-step-convergence suite only" in capsys.readouterr().err
+
+
+def test_shipped_study_runs_reproduce_on_this_machine():
+    """The shipped study's runs are this model's: where the machine gives the same fingerprint,
+    re-running the cheapest arm's first member (75 steps per cycle, about 15 s) gives the stored
+    numbers to the last bit."""
+    model = hwe.model_fingerprint("delayed")
+    runs = hsc.load_runs(hwe.DATA_DIR, "delayed", 20, model, data_dirs=())
+    cheap = sorted(k for (n, k) in runs if n == 75)
+    if not cheap:
+        pytest.skip(f"no shipped study run under this machine's fingerprint {model}")
+    stored = runs[(75, cheap[0])]
+    here = hsc.run_one("delayed", cheap[0], 20, 75)
+    assert here["unmanaged"] == stored["unmanaged"] and here["unmanaged_cycles"] == stored["unmanaged_cycles"]

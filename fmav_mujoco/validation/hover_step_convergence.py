@@ -37,6 +37,18 @@ bar as written, and the finding goes to the issue's owner. "Within the bar" mean
 enough for the bar to be read as accuracy. "Undecided" bounds the step error by its interval. The
 75-step arm is read the same way, as the error of a step twice as coarse.
 
+The look (07:00 UTC; 68 members, k = 0-67, complete in all three arms, none diverged; a run took 30 /
+62 / 141 s at 75 / 150 / 300 steps with 2 workers): mean C_L 0.2592 +- 0.0070, 0.2666 +- 0.0095,
+0.3011 +- 0.0098 and drag coefficient 1.9706, 1.9692, 1.9551 (+- 0.014-0.015). 300 against 150 steps:
+lift +12.93 % +- 6.26 % (95 % +0.43 .. +25.4 %; batch means +-4.92 %), undecided; drag -0.72 % +-
+1.10 %, within the bar. 75 against 150: lift -2.78 % +- 4.09 % (batch +-2.64 %), undecided; drag
++0.07 % +- 1.06 %, within the bar. Read as declared: the step error of the delayed 20-cycle mean lift
+at 150 steps per cycle is not resolved, but its interval lies above 0 and reaches 25 %, so the 3 %
+bar on merging is finer than the lift's own step error may be; the drag is converged to the bar. Per
+cycle (figure), the 150-step arm has a dip in cycle 3 (C_L 0.11, its members alike) that neither 75
+nor 300 steps show. The check beside it: the 150-step arm against the 714 stored runs, lift -3.99 %
++- 3.56 %, drag +1.82 % +- 0.81 % (no pairs; the drag's 2.2 SE is not explained here).
+
 Runs are written one JSON line each as they finish (the file carries the timing and cycles; every
 record its step count, member k, its phase offset in rad and the model's fingerprint,
 :func:`.hover_wake_ensemble.model_fingerprint`), so an interrupted study resumes; records with another
