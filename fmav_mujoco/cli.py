@@ -194,8 +194,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
         _print("wrote " + ", ".join(str(p) for p in paths))
         return 1 if (args.strict and s.verdict != "pass") else 0
     if args.suite == "hover-step-convergence":
-        from .validation.hover_step_convergence import DEFAULT_STEPS, against_wake_ensemble, load_runs, run_study
-        from .validation.hover_wake_ensemble import DATA_DIR, model_fingerprint
+        from .validation.hover_step_convergence import DEFAULT_STEPS, run_study
+        from .validation.hover_wake_ensemble import DATA_DIR
 
         steps = DEFAULT_STEPS if args.steps is None else _int_list(args.steps, "--steps")
         data_dirs = () if args.no_shipped_data else (DATA_DIR,)
@@ -214,8 +214,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
                   f"{pct(c.lift, c.lift_se)} ({c.lift_verdict}) / {pct(c.drag, c.drag_se)} ({c.drag_verdict}); "
                   f"1 SE, batch means +- {100 * c.lift_batch_se:.2f} % / +- {100 * c.drag_batch_se:.2f} %")
                  for c in st.changes]
-        runs = load_runs(args.out_dir, args.timing, args.cycles, model_fingerprint(args.timing), data_dirs)
-        chk = against_wake_ensemble(runs, st, args.cycles, args.out_dir, model_fingerprint(args.timing), data_dirs)
+        chk = st.ensemble
         rows.append((f"{st.reference}-step arm against the wake ensemble's {chk.runs} stored unmanaged runs",
                      f"lift {pct(chk.lift, chk.lift_se)}, drag {pct(chk.drag, chk.drag_se)} (1 SE; no pairs)"))
         _print(_table(rows))

@@ -96,6 +96,7 @@ def test_bad_input_raises(tmp_path):
 def test_a_study_runs_resumes_and_ignores_other_fingerprints(tmp_path):
     s, paths = hsc.run_study(tmp_path, "delayed", members=2, cycles=2, steps=(40, 150), data_dirs=())
     assert s.members == 2 and paths[1].exists()
+    assert s.ensemble is not None and s.ensemble.runs == 0  # no wake-ensemble run stored for this setup
     lines = paths[0].read_text().splitlines()
     assert len(lines) == 4
     rec = json.loads(lines[0])

@@ -181,6 +181,7 @@ class StudySummary:
     drag_se: dict[int, float] = field(default_factory=dict)
     max_vortices: dict[int, int] = field(default_factory=dict)
     changes: list[ArmChange] = field(default_factory=list)
+    ensemble: EnsembleCheck | None = None  # set by run_study: the reference arm against the wake ensemble
 
 
 def _verdict(change: float, se: float, dof: float, bar: float) -> str:
@@ -241,8 +242,7 @@ def against_wake_ensemble(runs: dict[tuple[int, int], dict], summary: StudySumma
     timing, cycles and step count under ``model``."""
     good, _ = complete_members(runs, summary.steps)
     stored = hwe.stored_unmanaged(out_dir, summary.timing, cycles, summary.reference, model, data_dirs)
-    ens = {k: v["unmanaged"] for k, v in stored.items() if v.get("unmanaged") is not None}
-    ens = {k: v for k, v in ens.items() if math.isfinite(v[0]) and math.isfinite(v[2])}
+    ens = {k: v["unmanaged"] for k, v in stored.items() if _finite(v)}
     res = []
     for col in (0, 2):
         mine = {("study", k): runs[(summary.reference, k)]["unmanaged"][col] for k in good}
@@ -259,8 +259,9 @@ def run_study(out_dir: str | Path, timing: str = "advanced", members: int = 50, 
     """Run (or resume) members k = 0 .. members - 1 at every step count in ``steps`` (each member's
     runs one after another, the dearest first, so the arms stay level when the study is stopped),
     append each run to the study file in ``out_dir`` as it finishes, write the figure there and return
-    the summary and the paths. The summary is over every stored member complete in every arm, k >=
-    ``members`` included (from an earlier, longer study).
+    the summary (with its check against the wake ensemble, ``ensemble``) and the paths. The summary is
+    over every stored member complete in every arm, k >= ``members`` included (from an earlier,
+    longer study).
 
     Raises:
         ValueError: for an unknown timing, members < 2, cycles < 2, a step count that is not an integer
@@ -318,6 +319,7 @@ def run_study(out_dir: str | Path, timing: str = "advanced", members: int = 50, 
 
         run_spawned(_job, jobs, workers, finished, initializer=hwe._init_worker)
     summary = summarise_study(runs, timing, steps)
+    summary.ensemble = against_wake_ensemble(runs, summary, cycles, out, model, data_dirs)
     fig = plot_study(summary, runs, path.with_suffix(".png"))
     return summary, [path, fig]
 
