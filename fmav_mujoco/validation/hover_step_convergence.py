@@ -49,6 +49,23 @@ cycle (figure), the 150-step arm has a dip in cycle 3 (C_L 0.11, its members ali
 nor 300 steps show. The check beside it: the 150-step arm against the 714 stored runs, lift -3.99 %
 +- 3.56 %, drag +1.82 % +- 0.81 % (no pairs; the drag's 2.2 SE is not explained here).
 
+The symmetric timing's study, declared on 2026-12-25 at 07:45 UTC before any run of it (no pricing
+run; the wake ensemble's 85 stored unmanaged symmetric runs scatter by 3.9 % of their mean C_L of
+0.88, the delayed ones by 26 %, the advanced ones by 8.4 %, so the symmetric timing resolves a step
+change best; expected, from the delayed study's costs and the stored runs' vortex counts, about 35
+members): the same design, arms of 75, 150 and 300 steps per cycle, members k = 0, 1, ... in order of
+k, the dearest run first, 2 workers. One look, at the clock stop of 09:50 UTC on 2026-12-25, over
+the members complete in all three arms then, with the same verdicts for 300 and for 75 against 150
+steps, lift and drag separately. Beside it, not part of the look: the 150-step arm against the 85
+stored unmanaged symmetric runs. How the outcome will be read, written now: for 300 against 150
+steps, "within the bar" on lift and drag means that the symmetric timing's 20-cycle mean force at
+the wake ensemble's step is converged to the 3 % of the merge bar, so its pass of that bar reads as
+accuracy, and the delayed timing's step error is a property of its small mean lift (C_L about 0.28),
+not of the hover at 150 steps per cycle; "outside the bar" means the step error exceeds the merge bar at the
+timing whose merge passes as well, so the bar at 150 steps tests every timing's merge against one
+discretisation; "undecided" bounds the step error by its interval. The 75-step arm is read as
+before, as the error of a step twice as coarse.
+
 Runs are written one JSON line each as they finish (the file carries the timing and cycles; every
 record its step count, member k, its phase offset in rad and the model's fingerprint,
 :func:`.hover_wake_ensemble.model_fingerprint`), so an interrupted study resumes; records with another
