@@ -49,7 +49,7 @@ cycle (figure), the 150-step arm has a dip in cycle 3 (C_L 0.11, its members ali
 nor 300 steps show. The check beside it: the 150-step arm against the 714 stored runs, lift -3.99 %
 +- 3.56 %, drag +1.82 % +- 0.81 % (no pairs; the drag's 2.2 SE is not explained here).
 
-The symmetric timing's study, declared on 2026-12-25 at 07:45 UTC before any run of it (no pricing
+The symmetric timing's study, declared on 2026-12-25 at 07:36 UTC before any run of it (no pricing
 run; the wake ensemble's 85 stored unmanaged symmetric runs scatter by 3.9 % of their mean C_L of
 0.88, the delayed ones by 26 %, the advanced ones by 8.4 %, so the symmetric timing resolves a step
 change best; expected, from the delayed study's costs and the stored runs' vortex counts, about 35
