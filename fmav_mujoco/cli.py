@@ -115,21 +115,48 @@ def cmd_trim(args: argparse.Namespace) -> int:
     return 0
 
 
+_ENSEMBLE_SUITES = ("hover-wake-ensemble", "hover-step-convergence")
+#: the validate options that only some suites read: option -> (the suites, its default where it has one)
+_VALIDATE_OPTIONS: dict[str, tuple[tuple[str, ...], object]] = {
+    "--quick": (("all",), False),
+    "--strict": (("all", *_ENSEMBLE_SUITES), False),
+    "--pairs": (("hover-wake-ensemble",), 70),
+    "--managed": (("hover-wake-ensemble",), None),
+    "--members": (("hover-step-convergence",), 50),
+    "--steps": (("hover-step-convergence",), None),
+    "--no-shipped-data": (_ENSEMBLE_SUITES, False),
+    "--workers": (_ENSEMBLE_SUITES, 1),
+    "--timing": (_ENSEMBLE_SUITES, "advanced"),
+    "--cycles": (_ENSEMBLE_SUITES, 20),
+}
+
+
+def _check_validate_options(args: argparse.Namespace, merge: dict) -> None:
+    """Refuse an option given to a suite that would ignore it (a silently ignored --pairs or --timing
+    would leave the user reading another run than the one asked for), then fill in the defaults.
+
+    Raises:
+        ValueError: naming the option and the suites it applies to.
+    """
+    if args.suite != "hover-wake-ensemble" and merge:
+        raise ValueError(f"--merge-* options apply to the hover-wake-ensemble suite only, not to {args.suite!r}")
+    for option, (suites, default) in _VALIDATE_OPTIONS.items():
+        name = option[2:].replace("-", "_")
+        given = getattr(args, name)
+        if given not in (None, False) and args.suite not in suites:
+            where = " and ".join(suites) + (" suite" if len(suites) == 1 else " suites")
+            raise ValueError(f"{option} applies to the {where} only, not to {args.suite!r}")
+        if given is None and default is not None:
+            setattr(args, name, default)
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     merge = {name: value for name, value in (("limit", args.merge_limit), ("hard", args.merge_hard),
                                              ("near", args.merge_near), ("gamma_max", args.merge_gamma_max),
                                              ("hard_rule", args.merge_hard_rule), ("v0", args.merge_v0),
                                              ("core_growth", True if args.merge_core_growth else None))
              if value is not None}
-    if args.suite != "hover-step-convergence" and (args.members is not None or args.steps is not None):
-        raise ValueError(f"--members and --steps apply to the hover-step-convergence suite only, not to {args.suite!r}")
-    if args.suite != "hover-wake-ensemble" and merge:
-        raise ValueError(f"--merge-* options apply to the hover-wake-ensemble suite only, not to {args.suite!r}")
-    if args.suite != "hover-wake-ensemble" and args.managed is not None:
-        raise ValueError(f"--managed applies to the hover-wake-ensemble suite only, not to {args.suite!r}")
-    if args.suite not in ("hover-wake-ensemble", "hover-step-convergence") and args.no_shipped_data:
-        raise ValueError(f"--no-shipped-data applies to the hover-wake-ensemble and hover-step-convergence suites "
-                         f"only, not to {args.suite!r}")
+    _check_validate_options(args, merge)
     if args.suite == "all":
         from .validation.report import format_value, write_report
 
@@ -199,7 +226,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
         steps = DEFAULT_STEPS if args.steps is None else _int_list(args.steps, "--steps")
         data_dirs = () if args.no_shipped_data else (DATA_DIR,)
-        st, paths = run_study(args.out_dir, timing=args.timing, members=50 if args.members is None else args.members,
+        st, paths = run_study(args.out_dir, timing=args.timing, members=args.members,
                               cycles=args.cycles, steps=steps, workers=args.workers, progress=_print,
                               data_dirs=data_dirs)
 
@@ -336,18 +363,18 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--strict", action="store_true", help="all: exit with status 1 if any check fails; "
                    "hover-wake-ensemble: unless the verdict is pass; hover-step-convergence: unless every "
                    "change is within the bar")
-    v.add_argument("--pairs", type=int, default=70, help="hover-wake-ensemble: members with both runs (default 70, "
+    v.add_argument("--pairs", type=int, default=None, help="hover-wake-ensemble: members with both runs (default 70, "
                    "~3 min of one core each)")
     v.add_argument("--managed", type=int, default=None, metavar="N", help="hover-wake-ensemble: members with a "
                    "managed run (default --pairs); those beyond --pairs run it alone (4-30 s each), for the managed "
                    "arm's own statistics: they do not enter the change (only complete pairs do)")
     v.add_argument("--no-shipped-data", action="store_true", help="hover-wake-ensemble, hover-step-convergence: ignore "
                    "the members shipped with the package (run or resume from --out-dir alone)")
-    v.add_argument("--workers", type=int, default=1, help="hover-wake-ensemble, hover-step-convergence: worker "
+    v.add_argument("--workers", type=int, default=None, help="hover-wake-ensemble, hover-step-convergence: worker "
                    "processes (default 1)")
-    v.add_argument("--timing", default="advanced", choices=["advanced", "symmetric", "delayed"],
+    v.add_argument("--timing", default=None, choices=["advanced", "symmetric", "delayed"],
                    help="hover-wake-ensemble, hover-step-convergence: rotation timing (default advanced)")
-    v.add_argument("--cycles", type=int, default=20, help="hover-wake-ensemble, hover-step-convergence: cycles per "
+    v.add_argument("--cycles", type=int, default=None, help="hover-wake-ensemble, hover-step-convergence: cycles per "
                    "run (default 20)")
     for name, kind, what in (("limit", int, "vortex count above which merging starts"),
                              ("hard", int, "vortex count above which merging no longer waits for the criterion"),

@@ -67,6 +67,39 @@ def test_validate_beam_writes_its_figure(tmp_path, capsys):
     assert "beam n = 20" in capsys.readouterr().out
 
 
+_SUITES = ["all", "section", "beam", "robofly", "sweep-rotation", "hover-wake-ensemble", "hover-step-convergence"]
+_GIVEN = {"--quick": [], "--strict": [], "--pairs": ["3"], "--managed": ["4"], "--members": ["3"],
+          "--steps": ["75,150"], "--no-shipped-data": [], "--workers": ["2"], "--timing": ["delayed"],
+          "--cycles": ["2"]}
+
+
+@pytest.mark.parametrize("option", sorted(_GIVEN))
+def test_validate_options_are_refused_by_suites_that_ignore_them(option, capsys):
+    """Every suite-specific option, given to each suite that would not read it, stops the command with
+    a message naming the option (exit 2, nothing run); given to a suite that reads it, it passes."""
+    readers, _ = cli._VALIDATE_OPTIONS[option]
+    assert set(readers) < set(_SUITES)
+    for suite in _SUITES:
+        argv = ["validate", suite, option, *_GIVEN[option]]
+        if suite in readers:
+            args = cli.build_parser().parse_args(argv)
+            cli._check_validate_options(args, {})
+            continue
+        assert cli.main(argv) == 2, (suite, option)
+        err = capsys.readouterr().err
+        assert f"{option} applies to the" in err and readers[0] in err and repr(suite) in err
+
+
+def test_validate_defaults_are_filled_in_for_the_suites_that_read_them():
+    args = cli.build_parser().parse_args(["validate", "hover-wake-ensemble"])
+    cli._check_validate_options(args, {})
+    assert (args.pairs, args.workers, args.timing, args.cycles, args.members) == (70, 1, "advanced", 20, 50)
+    args = cli.build_parser().parse_args(["validate", "hover-step-convergence", "--timing", "symmetric",
+                                          "--cycles", "4"])
+    cli._check_validate_options(args, {})
+    assert (args.timing, args.cycles, args.workers, args.strict) == ("symmetric", 4, 1, False)
+
+
 def test_inertia_vs_aero_experiment(tmp_path, capsys):
     from fmav_mujoco.experiments.inertia_vs_aero import progressive_rms
 
