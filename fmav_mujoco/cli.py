@@ -123,7 +123,7 @@ _VALIDATE_OPTIONS: dict[str, tuple[tuple[str, ...], object]] = {
     "--pairs": (("hover-wake-ensemble",), 70),
     "--managed": (("hover-wake-ensemble",), None),
     "--members": (("hover-step-convergence",), 50),
-    "--steps": (("hover-step-convergence",), None),
+    "--steps": (("hover-step-convergence", "hover-start-convergence"), None),
     "--no-shipped-data": (_ENSEMBLE_SUITES, False),
     "--workers": (_ENSEMBLE_SUITES, 1),
     "--timing": (_ENSEMBLE_SUITES, "advanced"),
@@ -248,8 +248,17 @@ def cmd_validate(args: argparse.Namespace) -> int:
         _print("wrote " + ", ".join(str(p) for p in paths))
         within = all(c.lift_verdict == c.drag_verdict == "within the bar" for c in st.changes)
         return 1 if (args.strict and not within) else 0
+    if args.suite == "hover-start-convergence":
+        from .validation.hover_start_convergence import DEFAULT_STEPS as START_STEPS
+        from .validation.hover_start_convergence import run_start_convergence, table_rows
+
+        steps = START_STEPS if args.steps is None else _int_list(args.steps, "--steps")
+        results, fig = run_start_convergence(args.out_dir, steps=steps, progress=_print)
+        _print(_table([row for res in results for row in table_rows(res)]))
+        _print(f"wrote {fig}")
+        return 0
     raise ValueError(f"unknown validation suite {args.suite!r}; available: all, section, beam, robofly, "
-                     "sweep-rotation, hover-wake-ensemble, hover-step-convergence")
+                     "sweep-rotation, hover-wake-ensemble, hover-step-convergence, hover-start-convergence")
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -350,14 +359,15 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=cmd_trim)
     v = sub.add_parser("validate", help="validation cases against their references, as PNG figures")
     v.add_argument("suite", choices=["all", "section", "beam", "robofly", "sweep-rotation", "hover-wake-ensemble",
-                                     "hover-step-convergence"],
+                                     "hover-step-convergence", "hover-start-convergence"],
                    help="all: every check and figure as one report (validation_report.md/.html/.json); section: "
                         "the 2-D point-vortex model; beam: the lumped wing beam; robofly: both aero "
                         "tiers on the Robofly (C_L, C_D vs cycle, translating wing, table); sweep-rotation: mean "
                         "lift vs rotation timing; hover-wake-ensemble: merged vs unmanaged 20-cycle 2-D hover wake "
                         "over an ensemble of rotation phases (hours; resumable); hover-step-convergence: the "
                         "unmanaged 20-cycle hover's mean forces at several time steps, over an ensemble (hours; "
-                        "resumable)")
+                        "resumable); hover-start-convergence: the hover's first cycle from rest at 150-1800 steps "
+                        "per cycle, one deterministic run each (minutes)")
     v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .; created by 'all')")
     v.add_argument("--quick", action="store_true", help="all: the cheap checks and figures only (seconds)")
     v.add_argument("--strict", action="store_true", help="all: exit with status 1 if any check fails; "
@@ -388,7 +398,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--members", type=int, default=None, help="hover-step-convergence: members k = 0 .. N-1 to "
                    "run at every step count (default 50; the summary takes every stored member)")
     v.add_argument("--steps", default=None, help="hover-step-convergence: steps per cycle, comma-separated, with 150 "
-                   "(default 75,150,300)")
+                   "(default 75,150,300); hover-start-convergence: multiples of 150 "
+                   "(default 150,300,600,900,1200,1800)")
     v.add_argument("--merge-core-growth", action="store_true", help="hover-wake-ensemble: merge variant, a merged "
                    "vortex takes the spread of what it absorbed as its core (Amalgamation.core_growth)")
     v.set_defaults(func=cmd_validate)

@@ -67,7 +67,8 @@ def test_validate_beam_writes_its_figure(tmp_path, capsys):
     assert "beam n = 20" in capsys.readouterr().out
 
 
-_SUITES = ["all", "section", "beam", "robofly", "sweep-rotation", "hover-wake-ensemble", "hover-step-convergence"]
+_SUITES = ["all", "section", "beam", "robofly", "sweep-rotation", "hover-wake-ensemble", "hover-step-convergence",
+           "hover-start-convergence"]
 _GIVEN = {"--quick": [], "--strict": [], "--pairs": ["3"], "--managed": ["4"], "--members": ["3"],
           "--steps": ["75,150"], "--no-shipped-data": [], "--workers": ["2"], "--timing": ["delayed"],
           "--cycles": ["2"]}

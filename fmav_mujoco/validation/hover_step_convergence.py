@@ -45,8 +45,11 @@ lift +12.93 % +- 6.26 % (95 % +0.43 .. +25.4 %; batch means +-4.92 %), undecided
 +0.07 % +- 1.06 %, within the bar. Read as declared: the step error of the delayed 20-cycle mean lift
 at 150 steps per cycle is not resolved, but its interval lies above 0 and reaches 25 %, so the 3 %
 bar on merging is finer than the lift's own step error may be; the drag is converged to the bar. Per
-cycle (figure), the 150-step arm has a dip in cycle 3 (C_L 0.11, its members alike) that neither 75
-nor 300 steps show. The check beside it: the 150-step arm against the 714 stored runs, lift -3.99 %
+cycle (figure), the 150-step arm has a dip in cycle 3 (C_L 0.111 +- 0.036, 1 SE) that neither 75
+(0.276 +- 0.026) nor 300 steps (0.344 +- 0.034) show; its members scatter in that cycle by an SD of
+0.29 (0.22 at 75 steps, 0.28 at 300), so the dip is a shift of the ensemble, not a trajectory they
+share (first written at the look as "its members alike", read off the figure's SE bands; corrected
+on 2026-12-25 from the records). The check beside it: the 150-step arm against the 714 stored runs, lift -3.99 %
 +- 3.56 %, drag +1.82 % +- 0.81 % (no pairs; the drag's 2.2 SE is not explained here).
 
 The symmetric timing's study, declared on 2026-12-25 at 07:36 UTC before any run of it (no pricing
