@@ -131,7 +131,7 @@ _VALIDATE_OPTIONS: dict[str, tuple[tuple[str, ...], object]] = {
 }
 
 
-def _check_validate_options(args: argparse.Namespace, merge: dict) -> None:
+def _check_validate_options(args: argparse.Namespace, merge: dict[str, object]) -> None:
     """Refuse an option given to a suite that would ignore it (a silently ignored --pairs or --timing
     would leave the user reading another run than the one asked for), then fill in the defaults.
 
@@ -143,8 +143,9 @@ def _check_validate_options(args: argparse.Namespace, merge: dict) -> None:
     for option, (suites, default) in _VALIDATE_OPTIONS.items():
         name = option[2:].replace("-", "_")
         given = getattr(args, name)
-        if given not in (None, False) and args.suite not in suites:
-            where = " and ".join(suites) + (" suite" if len(suites) == 1 else " suites")
+        if given is not None and given is not False and args.suite not in suites:  # 0 is given, False not
+            names = [*suites[:-1], f"and {suites[-1]}"] if len(suites) > 2 else [" and ".join(suites)]
+            where = ", ".join(names) + (" suite" if len(suites) == 1 else " suites")
             raise ValueError(f"{option} applies to the {where} only, not to {args.suite!r}")
         if given is None and default is not None:
             setattr(args, name, default)
@@ -367,8 +368,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "over an ensemble of rotation phases (hours; resumable); hover-step-convergence: the "
                         "unmanaged 20-cycle hover's mean forces at several time steps, over an ensemble (hours; "
                         "resumable); hover-start-convergence: the hover's first cycle from rest at 150-1800 steps "
-                        "per cycle, one deterministic run each (minutes)")
-    v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .; created by 'all')")
+                        "per cycle, one run each (about 2 min)")
+    v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .; section, beam, robofly and "
+                   "sweep-rotation need it to exist, the others create it)")
     v.add_argument("--quick", action="store_true", help="all: the cheap checks and figures only (seconds)")
     v.add_argument("--strict", action="store_true", help="all: exit with status 1 if any check fails; "
                    "hover-wake-ensemble: unless the verdict is pass; hover-step-convergence: unless every "
@@ -383,7 +385,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--workers", type=int, default=None, help="hover-wake-ensemble, hover-step-convergence: worker "
                    "processes (default 1)")
     v.add_argument("--timing", default=None, choices=["advanced", "symmetric", "delayed"],
-                   help="hover-wake-ensemble, hover-step-convergence: rotation timing (default advanced)")
+                   help="hover-wake-ensemble, hover-step-convergence: rotation timing (default advanced; "
+                   "hover-start-convergence runs all three)")
     v.add_argument("--cycles", type=int, default=None, help="hover-wake-ensemble, hover-step-convergence: cycles per "
                    "run (default 20)")
     for name, kind, what in (("limit", int, "vortex count above which merging starts"),

@@ -69,26 +69,58 @@ def test_validate_beam_writes_its_figure(tmp_path, capsys):
 
 _SUITES = ["all", "section", "beam", "robofly", "sweep-rotation", "hover-wake-ensemble", "hover-step-convergence",
            "hover-start-convergence"]
-_GIVEN = {"--quick": [], "--strict": [], "--pairs": ["3"], "--managed": ["4"], "--members": ["3"],
-          "--steps": ["75,150"], "--no-shipped-data": [], "--workers": ["2"], "--timing": ["delayed"],
-          "--cycles": ["2"]}
+_ENSEMBLES = ["hover-wake-ensemble", "hover-step-convergence"]
+#: option -> (a value to give it, or None for a flag; the suites that read it, from cmd_validate's branches)
+_READERS = {"--quick": (None, ["all"]), "--strict": (None, ["all", *_ENSEMBLES]),
+            "--pairs": ("3", ["hover-wake-ensemble"]), "--managed": ("4", ["hover-wake-ensemble"]),
+            "--members": ("3", ["hover-step-convergence"]),
+            "--steps": ("150,300", ["hover-step-convergence", "hover-start-convergence"]),
+            "--no-shipped-data": (None, _ENSEMBLES), "--workers": ("2", _ENSEMBLES),
+            "--timing": ("delayed", _ENSEMBLES), "--cycles": ("2", _ENSEMBLES)}
 
 
-@pytest.mark.parametrize("option", sorted(_GIVEN))
-def test_validate_options_are_refused_by_suites_that_ignore_them(option, capsys):
-    """Every suite-specific option, given to each suite that would not read it, stops the command with
-    a message naming the option (exit 2, nothing run); given to a suite that reads it, it passes."""
-    readers, _ = cli._VALIDATE_OPTIONS[option]
-    assert set(readers) < set(_SUITES)
+def _argv(suite: str, option: str, value: str | None) -> list[str]:
+    return ["validate", suite, option, *([] if value is None else [value])]
+
+
+def test_every_validate_option_is_in_the_table():
+    """Each option of `fmav validate` but the folder and the merge variant is in the CLI's table, with the
+    suites that read it (so that no option can be silently ignored by a suite added later)."""
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command").choices["validate"]
+    options = {a.option_strings[0] for a in sub._actions if a.option_strings and a.dest != "help"}
+    options -= {"--out-dir"} | {o for o in options if o.startswith("--merge-")}
+    assert options == set(_READERS) == set(cli._VALIDATE_OPTIONS)
+    for option, (_, readers) in _READERS.items():
+        assert set(cli._VALIDATE_OPTIONS[option][0]) == set(readers), option
+
+
+@pytest.mark.parametrize("option", sorted(_READERS))
+def test_validate_options_are_refused_by_suites_that_ignore_them(option):
+    """Every suite-specific option, given to each suite that would not read it, is refused with a message
+    naming the option and its suites; given to a suite that reads it, it passes."""
+    value, readers = _READERS[option]
     for suite in _SUITES:
-        argv = ["validate", suite, option, *_GIVEN[option]]
+        args = cli.build_parser().parse_args(_argv(suite, option, value))
         if suite in readers:
-            args = cli.build_parser().parse_args(argv)
             cli._check_validate_options(args, {})
             continue
-        assert cli.main(argv) == 2, (suite, option)
-        err = capsys.readouterr().err
-        assert f"{option} applies to the" in err and readers[0] in err and repr(suite) in err
+        with pytest.raises(ValueError, match=f"{option} applies to the .*{readers[-1]}.* only, not to '{suite}'"):
+            cli._check_validate_options(args, {})
+
+
+@pytest.mark.parametrize("option", ["--pairs", "--managed", "--members", "--workers", "--cycles"])
+def test_a_zero_is_a_given_value(option):
+    """0 == False in Python: a 0 given to a suite that ignores the option is refused all the same."""
+    with pytest.raises(ValueError, match=option):
+        cli._check_validate_options(cli.build_parser().parse_args(["validate", "beam", option, "0"]), {})
+
+
+def test_a_refused_option_exits_with_status_2(tmp_path, capsys):
+    assert cli.main(["validate", "beam", "--timing", "delayed", "--out-dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--timing applies to the hover-wake-ensemble and hover-step-convergence suites only, not to 'beam'" in err
+    assert not list(tmp_path.iterdir())
 
 
 def test_validate_defaults_are_filled_in_for_the_suites_that_read_them():

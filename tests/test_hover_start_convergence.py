@@ -32,10 +32,16 @@ def test_lagged_steps_converge_and_the_ensemble_step_does_not(delayed):
 
 
 def test_lagged_flag_is_the_orbit_lag_switch(delayed):
-    """u_max dt below tau = 0.01 c / u_max: from 880 steps per cycle on."""
-    for n, flag in delayed.lagged.items():
+    """The hover's steps are lagged where u_max dt < tau = 0.01 c / u_max, i.e. above pi A0 / (0.01 c)
+    = 879.6 steps per cycle (A0 = 2.8 c); the runs report the section's own flag."""
+    from fmav_mujoco.aero.vortex2d import VortexSection
+
+    switch = math.pi * 2.8 / 0.01
+    for n in (750, 879, 880, 900, 1200):
         _, u_max, dt, _ = _wang_hover("delayed", n)
-        assert flag == (u_max * dt < 0.01 * 1.0), n  # chord 1 m in the hover checks
+        assert VortexSection(1.0, dt, lev="kutta", u_ref=u_max).lagged == (n > switch), n
+        assert not VortexSection(1.0, dt, lev="kutta", u_ref=u_max, scheme="rk2").lagged
+    assert delayed.lagged == {150: False, 900: True, 1200: True}
 
 
 def test_first_cycle_is_deterministic_in_the_phase(delayed):
@@ -44,6 +50,9 @@ def test_first_cycle_is_deterministic_in_the_phase(delayed):
     moved = hsc.run_timing("delayed", (150, 300), phase_offset=1e-6)
     assert abs(moved.mean_lift[150] - delayed.mean_lift[150]) < 0.005
     assert moved.mean_lift[150] != delayed.mean_lift[150]  # the offset reached the run
+    again = hsc.run_timing("delayed", (150, 300))
+    shift = again.mean_lift[300] - moved.mean_lift[300]
+    assert shift != 0.0 and abs(shift) < 0.005
 
 
 def test_rms_change_against_a_known_scaling():
@@ -53,17 +62,23 @@ def test_rms_change_against_a_known_scaling():
     r.drag_bins = {300: base + 2.0, 150: base + 2.0}
     assert r.rms_change(150, 300, "lift") == pytest.approx(0.1, rel=1e-12)
     assert r.rms_change(150, 300, "drag") == 0.0
+    with pytest.raises(ValueError, match="what"):
+        r.rms_change(150, 300, "moment")
 
 
-@pytest.mark.parametrize("steps", [(150,), (100, 150), (150, 225), (150.5, 300), (0, 150)])
+@pytest.mark.parametrize("steps", [(150,), (150, 150), (100, 150), (150, 225), (150.5, 300), (0, 150),
+                                   (150, math.nan), (150, math.inf), (150, "300")])
 def test_bad_steps_are_refused(steps):
     with pytest.raises(ValueError, match="multiple of 150"):
         hsc.run_timing("delayed", steps)
 
 
-def test_unknown_timing_is_refused():
+def test_unknown_timing_is_refused(tmp_path):
     with pytest.raises(ValueError, match="timing"):
         hsc.run_timing("late", (150, 300))
+    for timings in ((), ("delayed", "late")):  # refused before any run
+        with pytest.raises(ValueError, match="timings"):
+            hsc.run_start_convergence(tmp_path, timings=timings)
 
 
 def test_cli_suite_prints_its_table_and_writes_the_figure(tmp_path, capsys):

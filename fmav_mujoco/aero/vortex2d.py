@@ -370,6 +370,12 @@ class VortexSection:
     def n(self) -> int:
         return int(self.st[vk.S_N])
 
+    @property
+    def lagged(self) -> bool:
+        """True where the steps convect with the lagged Euler scheme (``scheme="euler"`` and dt below
+        the orbit lag, see ``lag``), False for the seed's forward Euler or for "rk2"."""
+        return bool(vk.uses_lag(self.params, self.dt))
+
     def step(self, state: PlateState) -> np.ndarray:
         """Advance from the current plate state to ``state`` one dt later; returns the output row."""
         kin1 = _check_state(state, f"plate state at step {self.steps + 1}", self.label)

@@ -205,6 +205,13 @@ pair_sums_serial = njit(cache=True, fastmath=False, error_model="numpy")(_varian
 
 
 @njit(cache=True, fastmath=False)
+def uses_lag(prm, dt):
+    """Whether a section step dt (s) convects with the lagged Euler scheme: the "euler" scheme with an
+    orbit lag tau (prm[P_LAG], s) longer than the step; dt = tau is plain Euler, whatever the rounding."""
+    return int(prm[P_SCHEME]) != SCHEME_RK2 and prm[P_LAG] > dt * (1.0 + 1e-9)
+
+
+@njit(cache=True, fastmath=False)
 def pair_sums_auto(tx, ty, d2, sx, sy, sg, s2, n_t, n_s, out_x, out_y):
     """The pair kernel on all cores for large sections, on one for small ones."""
     if n_t >= PARALLEL_MIN_TARGETS:
@@ -997,7 +1004,7 @@ def _section_step(prm, st, z, gam, edge, core2, kin0, kin1, dt, work, rbuf, take
     # the step). Steps finer than the lag tau keep that spreading at its value for a step of tau
     # (the modified equation of Euler), so the results converge in the step.
     lag = prm[P_LAG]
-    lagged = (not rk2) and lag > dt * (1.0 + 1e-9)  # dt = tau is plain Euler, whatever the rounding
+    lagged = uses_lag(prm, dt)
     p_c0 = complex(st[S_P_CIRC_RE], st[S_P_CIRC_IM])
     p_nc0 = complex(st[S_P_NC_RE], st[S_P_NC_IM])
     pc, pnc, pic, pinc = p_c0, p_nc0, st[S_PI_CIRC], st[S_PI_NC]

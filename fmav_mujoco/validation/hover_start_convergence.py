@@ -1,16 +1,18 @@
 """Time-step convergence of the 2-D hover's first cycle (``fmav validate hover-start-convergence``).
 
 The 20-cycle hover is chaotic, so its step error can only be measured over an ensemble
-(:mod:`.hover_step_convergence`). Its first cycle, the start from rest, is not: moving the rotation
-phase by 1e-6 rad moves the first cycle's mean C_L by at most 0.0024 at 150 and 0.0002 at 1200 steps
-per cycle (all three timings; measured 2026-12-25), where the delayed ensemble's members scatter by
-an SD of 0.01 in cycle 1 and 0.07-0.29 from cycle 2 on. So one run per step count measures the
-discretisation error of the plate's own shedding and of its first meeting with the vortices of the
-first half-stroke, deterministically and in seconds.
+(:mod:`.hover_step_convergence`). Its first cycle, the start from rest, is hardly sensitive to the
+rotation phase: moving it by 1e-6 rad moves the first cycle's mean C_L by at most 0.0024 at 150 and
+0.0002 at 1200 steps per cycle (all three timings; measured 2026-12-25), small against the step
+errors below; the delayed step study's members (phases up to 6.7e-5 rad apart) scatter by an SD of
+0.009 in cycle 1 and of 0.07-0.29 from cycle 2 on. So one run per step count measures the discretisation error
+of the plate's own shedding and of its first meeting with the vortices of the first half-stroke,
+in about 2 minutes of one core for the default steps (an 1800-step run is the dearest, 15-20 s here).
 
 For each timing and step count this runs cycle 1 of the unmanaged hover (the wake ensemble's setup:
 Wang, Birch & Dickinson 2004 kinematics at 1 Hz, coefficients on U_max = pi f A0 and the chord, per
-unit span; drag the force opposing the stroke) and reports the cycle-mean C_L and drag coefficient,
+unit span; C_L is the force along +Y of the section's inertial frame, the hover's vertical, and the
+drag the force opposing the stroke, -F_X sign(X_dot)) and reports the cycle-mean C_L and drag coefficient,
 and the lift and drag histories averaged over 150 equal bins of the cycle (every step count is a
 multiple of 150, so the bins hold whole steps), compared by the RMS of their difference relative to
 the RMS of the finer run's history (the measure of issue 3's convergence acceptance).
@@ -44,16 +46,19 @@ against 1200 steps 2.5 / 3.1 %, 1.4 / 1.5 %, 1.7 / 1.9 %; 1200 against 1800 step
 In the Euler regime each doubling of the steps moves the delayed cycle means about as much as the one
 before (C_L by -0.072, then -0.062; drag by -3.3 %, then -4.9 %): the error does not shrink there.
 In the lagged regime the cycle means agree between 900 and 1200 steps to 0.3 % (advanced), 0.03 %
-(symmetric) and 0.0002 in C_L (delayed), the drag to 0.8, 0.2 and 0.4 %; from 1200 to 1800 steps
-the symmetric cycle-mean lift falls by 2.3 % and the advanced drag rises by 1.2 %, so even there the
-histories are converged to 2-5 % RMS, not better. Against the 1200-step run, the wake ensemble's 150
-steps per cycle carry a first-cycle error of -6.0 % (advanced) and -2.2 % (symmetric) in lift,
-+0.148 in C_L for the delayed timing (whose first-cycle mean lift is -0.155), and +6.8 %, -1.5 % and
-+12.7 % in drag: larger than the 3 % bar of the wake-management question for the advanced and
-delayed timings. The delayed error sits in the second half-stroke (figure: after the first reversal
-the 150-step lift rises to 1.29 against 0.94-0.96 at 900-1800 steps), where the plate meets the vortices
-of the first. The first cycle is the start from rest; the error that re-meeting an old wake adds
-later only an ensemble measures.
+(symmetric) and 0.0002 in C_L (delayed), the drag to 0.8, 0.2 and 0.4 %; but from 1200 to 1800 steps
+the symmetric cycle-mean lift falls by 2.3 % and the advanced drag rises by 1.2 %, and the histories
+change by 1.8-4.6 % RMS, no less than from 900 to 1200: below the lag the first cycle is converged to
+about 2-5 % RMS in its histories and 0-2.3 % in its means, no better (the close 900 / 1200 agreement
+is partly chance). Against the 1200- and the 1800-step run, the wake ensemble's 150 steps per cycle
+carry a first-cycle error of -6.0 / -5.7 % (advanced) and -2.2 / +0.0 % (symmetric) in lift, +0.148 /
++0.146 in C_L for the delayed timing (whose first-cycle mean lift is -0.155), and +6.8 / +5.5 %,
+-1.5 / -0.2 % and +12.7 / +13.7 % in drag: larger than the 3 % bar of the wake-management question
+for the advanced and delayed timings, within the lagged runs' own spread for the symmetric one. The
+delayed error sits in the second half-stroke (figure: after the first reversal the 150-step lift
+rises to 1.29 against 0.94-0.96 at 900-1800 steps), where the plate meets the vortices of the first.
+The first cycle is the start from rest; the error that re-meeting an old wake adds later only an
+ensemble measures.
 """
 
 from __future__ import annotations
@@ -91,15 +96,27 @@ class StartConvergence:
     def rms_change(self, coarse: int, fine: int, what: str = "lift") -> float:
         """RMS of the binned history at ``coarse`` steps minus that at ``fine``, relative to the RMS of
         the history at ``fine`` (``what``: "lift" or "drag")."""
+        if what not in ("lift", "drag"):
+            raise ValueError(f"what = {what!r}; allowed: 'lift', 'drag'")
         bins = self.lift_bins if what == "lift" else self.drag_bins
         a, b = bins[coarse], bins[fine]
         return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b ** 2)))
 
 
+def _check_timings(timings: tuple[str, ...]) -> None:
+    from . import references as ref
+
+    if not timings or any(t not in ref.WANG_HOVER_PHASES for t in timings):
+        raise ValueError(f"timings = {tuple(timings)!r}; at least one of {sorted(ref.WANG_HOVER_PHASES)}")
+
+
 def _check_steps(steps: tuple[int, ...]) -> tuple[int, ...]:
-    if len(steps) < 2 or any(int(s) != s or s < BINS or int(s) % BINS for s in steps):
-        raise ValueError(f"steps = {tuple(steps)}: at least two step counts per cycle, each a multiple of {BINS} "
-                         f"(the history bins hold whole steps)")
+    """The distinct step counts, sorted; at least two, each a whole multiple of BINS."""
+    bad = any(not (isinstance(s, (int, float)) and math.isfinite(s)) or int(s) != s or s < BINS or int(s) % BINS
+              for s in steps)
+    if bad or len({int(s) for s in steps}) < 2:
+        raise ValueError(f"steps = {tuple(steps)}: at least two distinct step counts per cycle, each a multiple of "
+                         f"{BINS} (the history bins hold whole steps)")
     return tuple(sorted({int(s) for s in steps}))
 
 
@@ -111,12 +128,9 @@ def run_timing(timing: str, steps: tuple[int, ...] = DEFAULT_STEPS, phase_offset
     Raises:
         ValueError: for an unknown timing or bad step counts.
     """
-    from ..aero import vortex_kernels as vk
-    from . import references as ref
     from .checks import _hover_wake_compute
 
-    if timing not in ref.WANG_HOVER_PHASES:
-        raise ValueError(f"timing = {timing!r}; allowed: {sorted(ref.WANG_HOVER_PHASES)}")
+    _check_timings((timing,))
     steps = _check_steps(steps)
     say = progress or (lambda msg: None)
     out = StartConvergence(timing, steps)
@@ -127,12 +141,12 @@ def run_timing(timing: str, steps: tuple[int, ...] = DEFAULT_STEPS, phase_offset
         out.mean_drag[n] = float(cd[:n].mean())
         out.lift_bins[n] = cl[:n].reshape(BINS, -1).mean(axis=1)
         out.drag_bins[n] = cd[:n].reshape(BINS, -1).mean(axis=1)
-        out.lagged[n] = bool(sec.dt < sec.params[vk.P_LAG])
+        out.lagged[n] = sec.lagged
         out.vortices[n] = int(counts[-1])
         out.wall_s[n] = time.perf_counter() - t0
         say(f"  {timing}, {n} steps per cycle ({'lagged' if out.lagged[n] else 'Euler'} regime): cycle-mean C_L "
             f"{out.mean_lift[n]:+.4f}, drag coefficient {out.mean_drag[n]:.4f}, {out.vortices[n]} vortices, "
-            f"{out.wall_s[n]:.0f} s")
+            f"{out.wall_s[n]:.1f} s")
     return out
 
 
@@ -140,11 +154,16 @@ def run_start_convergence(out_dir: str | Path, timings: tuple[str, ...] = TIMING
                           steps: tuple[int, ...] = DEFAULT_STEPS,
                           progress: Callable[[str], None] | None = None) -> tuple[list[StartConvergence], Path]:
     """Every timing in ``timings`` at every step count, and the figure (``hover_start_convergence.png``
-    in ``out_dir``). About 2-3 minutes of one core for the defaults (the 1800-step runs are the dearest)."""
+    in ``out_dir``). About 2 minutes of one core for the defaults (the 1800-step runs are the dearest).
+
+    Raises:
+        ValueError: for no or an unknown timing, or bad step counts (before anything runs).
+    """
+    _check_timings(timings)
     steps = _check_steps(steps)
     say = progress or (lambda msg: None)
     say(f"hover start convergence: cycle 1 of the {', '.join(timings)} timings at {', '.join(map(str, steps))} "
-        "steps per cycle, one unmanaged run each (deterministic; about 20 s for an 1800-step run here)")
+        "steps per cycle, one unmanaged run each (about 2 min of one core for the defaults)")
     results = [run_timing(t, steps, progress=say) for t in timings]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
