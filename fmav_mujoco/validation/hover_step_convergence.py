@@ -69,6 +69,22 @@ timing whose merge passes as well, so the bar at 150 steps tests every timing's 
 discretisation; "undecided" bounds the step error by its interval. The 75-step arm is read as
 before, as the error of a step twice as coarse.
 
+The look (runs stopped at 09:49:57 UTC, a few seconds before the declared stop; 62 members, k = 0-61,
+complete in all three arms, none diverged; a run took 34 / 65 / 129 s at 75 / 150 / 300 steps, the
+median, with 2 workers): mean C_L 0.8959 +- 0.0045, 0.8955 +- 0.0056, 0.8983 +- 0.0048 and drag
+coefficient 1.2828 +- 0.0066, 1.2671 +- 0.0081, 1.2932 +- 0.0068 at 75 / 150 / 300 steps. 300
+against 150 steps: lift +0.31 % +- 0.77 % (95 % -1.22 .. +1.85 %; batch means +-0.60 %), within the
+bar; drag +2.06 % +- 0.80 % (95 % +0.46 .. +3.66 %), undecided. 75 against 150: lift +0.05 % +- 0.67
+%, drag +1.24 % +- 0.69 %, both within the bar. Read as declared: the symmetric timing's 20-cycle
+mean lift at the wake ensemble's step is converged to the 3 % bar, so its merge verdict on lift reads
+as accuracy; its drag's step error is bounded by +0.5 .. +3.7 %, not resolved against the bar, and
+lies above 0. Beside it, the 150-step arm against the 85 stored symmetric runs: lift +1.59 % +- 0.76
+%, drag +1.41 % +- 0.78 % (no pairs). Read after the look, without SEs: the per-cycle means (figure)
+differ most in cycles 2-5 (C_L 0.852 / 0.941 / 0.989 at 75 / 150 / 300 steps, drag 1.246 / 1.361 /
+1.435), rising with the steps, and less, in the other order, over cycles 6-20 (C_L 0.908 / 0.883 /
+0.874, drag 1.293 / 1.242 / 1.255), so the agreement of the 20-cycle mean lift is partly a cancellation
+of the two; the first cycle's members scatter by an SD of only 0.0013 in C_L.
+
 Runs are written one JSON line each as they finish (the file carries the timing and cycles; every
 record its step count, member k, its phase offset in rad and the model's fingerprint,
 :func:`.hover_wake_ensemble.model_fingerprint`), so an interrupted study resumes; records with another
