@@ -71,8 +71,10 @@ from typing import Callable
 
 import numpy as np
 
+from . import references as ref
+
 DEFAULT_STEPS = (150, 300, 600, 900, 1200, 1800)
-TIMINGS = ("advanced", "symmetric", "delayed")
+TIMINGS = tuple(ref.WANG_HOVER_PHASES)  # advanced, symmetric, delayed
 BINS = 150
 
 
@@ -98,14 +100,13 @@ class StartConvergence:
         the history at ``fine`` (``what``: "lift" or "drag")."""
         if what not in ("lift", "drag"):
             raise ValueError(f"what = {what!r}; allowed: 'lift', 'drag'")
+        from .checks import _rms_change
+
         bins = self.lift_bins if what == "lift" else self.drag_bins
-        a, b = bins[coarse], bins[fine]
-        return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b ** 2)))
+        return _rms_change(bins[coarse], bins[fine])
 
 
 def _check_timings(timings: tuple[str, ...]) -> None:
-    from . import references as ref
-
     if not timings or any(t not in ref.WANG_HOVER_PHASES for t in timings):
         raise ValueError(f"timings = {tuple(timings)!r}; at least one of {sorted(ref.WANG_HOVER_PHASES)}")
 
