@@ -258,8 +258,16 @@ def cmd_validate(args: argparse.Namespace) -> int:
         _print(_table([row for res in results for row in table_rows(res)]))
         _print(f"wrote {fig}")
         return 0
+    if args.suite == "hover-wake-summary":
+        from .validation.hover_wake_summary import write_summary
+
+        results, md, png = write_summary(args.out_dir, progress=_print)
+        _print(md.read_text())
+        _print(f"wrote {md}, {png}")
+        return 0
     raise ValueError(f"unknown validation suite {args.suite!r}; available: all, section, beam, robofly, "
-                     "sweep-rotation, hover-wake-ensemble, hover-step-convergence, hover-start-convergence")
+                     "sweep-rotation, hover-wake-ensemble, hover-step-convergence, hover-start-convergence, "
+                     "hover-wake-summary")
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -360,7 +368,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=cmd_trim)
     v = sub.add_parser("validate", help="validation cases against their references, as PNG figures")
     v.add_argument("suite", choices=["all", "section", "beam", "robofly", "sweep-rotation", "hover-wake-ensemble",
-                                     "hover-step-convergence", "hover-start-convergence"],
+                                     "hover-step-convergence", "hover-start-convergence", "hover-wake-summary"],
                    help="all: every check and figure as one report (validation_report.md/.html/.json); section: "
                         "the 2-D point-vortex model; beam: the lumped wing beam; robofly: both aero "
                         "tiers on the Robofly (C_L, C_D vs cycle, translating wing, table); sweep-rotation: mean "
@@ -368,7 +376,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "over an ensemble of rotation phases (hours; resumable); hover-step-convergence: the "
                         "unmanaged 20-cycle hover's mean forces at several time steps, over an ensemble (hours; "
                         "resumable); hover-start-convergence: the hover's first cycle from rest at 150-1800 steps "
-                        "per cycle, one run each (about 2 min)")
+                        "per cycle, one run each (about 2 min); hover-wake-summary: every merge rule tried on the "
+                        "20-cycle hover, from the shipped ensembles, as a table and a figure (no runs, seconds)")
     v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .; section, beam, robofly and "
                    "sweep-rotation need it to exist, the others create it)")
     v.add_argument("--quick", action="store_true", help="all: the cheap checks and figures only (seconds)")

@@ -68,7 +68,7 @@ def test_validate_beam_writes_its_figure(tmp_path, capsys):
 
 
 _SUITES = ["all", "section", "beam", "robofly", "sweep-rotation", "hover-wake-ensemble", "hover-step-convergence",
-           "hover-start-convergence"]
+           "hover-start-convergence", "hover-wake-summary"]
 _ENSEMBLES = ["hover-wake-ensemble", "hover-step-convergence"]
 #: option -> (a value to give it, or None for a flag; the suites that read it, from cmd_validate's branches)
 _READERS = {"--quick": (None, ["all"]), "--strict": (None, ["all", *_ENSEMBLES]),

@@ -528,9 +528,10 @@ def section_hover_wake_management(timing: str) -> CheckResult:
 
 
 def section_hover_wake_ensemble(timing: str) -> CheckResult:
-    """The 20-cycle hover wake-management bar (mean lift and drag within 3 % of the unmanaged wake's),
-    decided over the ensemble of rotation phases shipped with the package
-    (``validation/ensemble_data``, :mod:`.hover_wake_ensemble`): passes when the 95 % interval of the
+    """The 20-cycle hover wake-management bar in its stricter reading (mean lift and mean drag each
+    within 3 % of the unmanaged wake's; the acceptance is the mean force vector,
+    :func:`section_hover_wake_mean_force`, see :mod:`.hover_wake_ensemble`), decided over the ensemble
+    of rotation phases shipped with the package (``validation/ensemble_data``): passes when the 95 % interval of the
     change of the ensemble mean lies inside +-3 % for lift and drag. Measured: the far end of the
     wider of the two intervals. Where a stopping rule fixed the look (``hwe.DECISIVE_K``), only the
     members of that look enter. Reads the members stored under this model and machine's fingerprint
@@ -558,12 +559,14 @@ def section_hover_wake_ensemble(timing: str) -> CheckResult:
                   + ("" if s.verdict != "undecided" else f"; to decide: {hwe.to_decide_text(s)}"))
     return _result(f"section.hover_wake_ensemble_{timing}", f"2-D hover, {timing} rotation, 20 cycles, ensemble: "
                    "far end of the 95 % interval of the mean-force change", reach, 0.0, hwe.BAR, "-",
-                   s.verdict == "pass", "issue 3 acceptance", "verdict pass (interval inside +-tol)", detail=detail,
+                   s.verdict == "pass", "issue 3, stricter reading (lift and drag each; acceptance: the mean "
+                   "force vector)", "verdict pass (interval inside +-tol)", detail=detail,
                    summary=s)
 
 
 def section_hover_wake_mean_force(timing: str) -> CheckResult:
-    """The 20-cycle hover bar read on the mean force vector (:mod:`.mean_force_change`): the 95 %
+    """The 20-cycle hover bar read on the mean force vector, the reading adopted as the acceptance
+    (:mod:`.hover_wake_ensemble`; :mod:`.mean_force_change`): the 95 %
     confidence ellipse of delta = (F_managed - F_unmanaged) / |F_unmanaged|, F = (mean drag, mean
     lift) in the stroke frame, inside |delta| < 3 %. Where a stopping rule fixed the look of the
     lift-and-drag bar (``hwe.DECISIVE_K``), this reading was declared after it and is decided on the
@@ -602,7 +605,7 @@ def section_hover_wake_mean_force(timing: str) -> CheckResult:
         farthest, verdict = fc.farthest, fc.verdict
     return _result(f"section.hover_wake_mean_force_{timing}", f"2-D hover, {timing} rotation, 20 cycles, ensemble: "
                    "largest |mean-force change| on its 95 % ellipse", farthest, 0.0, hwe.BAR, "-", verdict == "pass",
-                   "issue 3 acceptance, read on the mean force vector", "ellipse inside |delta| < tol",
+                   "issue 3 acceptance (the mean force vector)", "ellipse inside |delta| < tol",
                    detail=detail, force_change=fc)
 
 

@@ -1,0 +1,234 @@
+"""Every merge rule tried on the 20-cycle 2-D hover, from the shipped ensembles, in one table and one
+figure (``fmav validate hover-wake-summary``; reads records, runs nothing but the fingerprint probes).
+
+The wake-management question of issue 3 (:mod:`.hover_wake_ensemble`) was asked of eleven merge rules
+over three rotation timings across several sessions, each result in its own member file and its own
+paragraph. This module reads every shipped record of the current model fingerprint, groups the
+managed runs by the full merge settings they ran with (a record's ``"settings"``, so records of the
+earlier "oldest" rule that share a file with the check's merge stay apart), pairs each with the
+unmanaged run of the same member k wherever that is stored, and gives for each group, over all its
+complete pairs:
+
+- the change of the ensemble mean lift and drag (managed over unmanaged minus 1; C_L on U_max, drag
+  opposing the stroke, both per unit span, stroke frame) with the 95 % Student-t interval and the
+  lift-and-drag verdict of :func:`.hover_wake_ensemble.summarise`;
+- the mean-force reading of :mod:`.mean_force_change`: the nearest and farthest |delta| on the 95 %
+  ellipse of delta = (F_managed - F_unmanaged) / |F_unmanaged|, F = (mean drag, mean lift), and its
+  verdict.
+
+Over all complete pairs: where a stopping rule fixed a look (the delayed timing's check, k < 480 for
+lift and drag, k = 480-713 for the mean force), the checks' own numbers are those of the look and
+this table is a reading over everything shipped, not a decision.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import hover_wake_ensemble as hwe
+from .mean_force_change import force_change
+
+TIMINGS = ("advanced", "symmetric", "delayed")
+#: the ensembles' setup: cycles per run and steps per cycle
+CYCLES, STEPS_PER_CYCLE = 20, 150
+_COLOURS = {"pass": "C2", "undecided": "C1", "fail": "C3"}
+
+
+@dataclass(frozen=True)
+class VariantResult:
+    """One merge rule on one timing, over its complete pairs.
+
+    settings: the full merge settings of its managed runs (``Amalgamation`` fields; a record without
+    "hard_rule" ran the "oldest" rule); is_check: they are ``checks.HOVER_WAKE_MERGE``; pairs:
+    complete pairs (a member with a diverged run is out); diverged: such members;
+    lift, drag: change of the ensemble mean (fraction); lift_se, drag_se: 1 SE; q: Student's t
+    quantile (0.975) at pairs - 1 degrees of freedom; verdict: lift and drag each against the 3 % bar;
+    force_nearest, force_farthest: |delta| range over the 95 % ellipse of the mean-force change
+    (nan below 3 pairs); force_verdict: its verdict against the same bar.
+    """
+
+    timing: str
+    settings: dict
+    is_check: bool
+    pairs: int
+    diverged: int
+    lift: float
+    lift_se: float
+    drag: float
+    drag_se: float
+    q: float
+    verdict: str
+    force_nearest: float
+    force_farthest: float
+    force_verdict: str
+
+    @property
+    def label(self) -> str:
+        return rule_label(self.settings) + (" (the check's)" if self.is_check else "")
+
+
+def rule_label(settings: dict) -> str:
+    """A merge rule in words, from its full settings (see :class:`~fmav_mujoco.aero.vortex2d.Amalgamation`)."""
+    rule = settings.get("hard_rule", "oldest")
+    parts = [f"{rule.replace('_', '-')} above {settings['hard']}"]
+    if settings["limit"] < settings["hard"] and settings.get("v0", 1e-3) > 0.0:
+        parts.append(f"criterion from {settings['limit']}")
+    if settings.get("gamma_max", 0.5) != 0.5:
+        parts.append(f"cap {settings['gamma_max']:g}")
+    if settings.get("near", 1.0) != 1.0:
+        parts.append(f"near {settings['near']:g} c")
+    if settings.get("core_growth", False):
+        parts.append("core growth")
+    return ", ".join(parts)
+
+
+def _record_files(data_dir: Path, timing: str) -> list[Path]:
+    base = hwe.member_path(data_dir, timing, CYCLES, STEPS_PER_CYCLE)
+    return [base, *sorted(base.parent.glob(base.stem + "_merge-*.jsonl"))]
+
+
+def gather(data_dir: str | Path, timing: str, model: str, core_model: Callable[[], str]
+           ) -> tuple[dict[int, dict], dict[str, dict[int, dict]], int]:
+    """(unmanaged runs by k, managed runs by settings (JSON text) and k, records not used) of one
+    timing's member files in ``data_dir``. Only records whose "model" is ``model`` are used, and of a
+    variant with core growth only those whose "core_model" is ``core_model()`` (called only then)."""
+    unmanaged: dict[int, dict] = {}
+    managed: dict[str, dict[int, dict]] = {}
+    skipped = 0
+    for path in _record_files(Path(data_dir), timing):
+        for rec in hwe.load_members(path):
+            settings = rec.get("settings")
+            other_core = bool((settings or {}).get("core_growth")) and rec.get("core_model") != core_model()
+            if rec.get("model") != model or other_core:
+                skipped += 1
+                continue
+            k = int(rec["k"])
+            if "unmanaged" in rec:
+                unmanaged.setdefault(k, {key: rec[key] for key in ("unmanaged", "unmanaged_cycles") if key in rec})
+            if "managed" in rec and settings is not None:
+                group = managed.setdefault(json.dumps(settings, sort_keys=True), {})
+                group.setdefault(k, {key: rec[key] for key in ("managed", "managed_cycles") if key in rec})
+    return unmanaged, managed, skipped
+
+
+def summarise_variant(timing: str, settings: dict, is_check: bool, members: list[dict]) -> VariantResult:
+    """The :class:`VariantResult` of one rule's paired members (records with "k", "managed", "unmanaged")."""
+    s = hwe.summarise(members)
+    done = hwe.complete_members([r for r in members if r.get("managed") is not None and r.get("unmanaged") is not None])
+    nearest = farthest = math.nan
+    force_verdict = "undecided"
+    if len(done) >= 3:
+        arm = {a: np.array([[r[a][2], r[a][0]] for r in done]) for a in ("managed", "unmanaged")}
+        fc = force_change(arm["managed"][:, 0], arm["managed"][:, 1], arm["unmanaged"][:, 0],
+                          arm["unmanaged"][:, 1], hwe.BAR, hwe.BATCH)
+        nearest, farthest, force_verdict = fc.nearest, fc.farthest, fc.verdict
+    return VariantResult(timing, settings, is_check, s.pairs, len(s.diverged), s.change, s.standard_error,
+                         s.drag_change, s.drag_standard_error, hwe.quantile95(s.dof), s.verdict, nearest, farthest,
+                         force_verdict)
+
+
+def shipped_results(data_dir: str | Path = hwe.DATA_DIR, timings: tuple[str, ...] = TIMINGS,
+                    model: Callable[[str], str] = hwe.model_fingerprint,
+                    core_model: Callable[[str], str] = hwe.core_fingerprint) -> tuple[list[VariantResult], int]:
+    """Every merge rule's result on every timing from the member files in ``data_dir`` (rules in order
+    of their first record), and the number of records left out (another model fingerprint, or a core
+    variant's other core fingerprint). ``model`` and ``core_model`` give a timing's fingerprints
+    (defaults: this code's, by their probe runs)."""
+    check = hwe.merge_settings()  # the check's merge, every setting named
+    results: list[VariantResult] = []
+    skipped_all = 0
+    for timing in timings:
+        unmanaged, managed, skipped = gather(data_dir, timing, model(timing), lambda t=timing: core_model(t))
+        skipped_all += skipped
+        for key, runs in managed.items():
+            settings = json.loads(key)
+            members = [{"k": k, **run, **unmanaged.get(k, {})} for k, run in sorted(runs.items())]
+            if not any(m.get("unmanaged") for m in members):
+                continue
+            results.append(summarise_variant(timing, settings, settings == check, members))
+    return results, skipped_all
+
+
+def _pct(v: float) -> str:
+    return f"{100 * v:+.2f} %" if math.isfinite(v) else "-"
+
+
+def table_markdown(results: list[VariantResult]) -> str:
+    """The results as a Markdown table (changes +- 1 SE, 95 % intervals, both readings' verdicts)."""
+    lines = ["| Timing | Merge rule | Pairs | Lift change (1 SE) | Lift 95 % | Drag change (1 SE) | Lift-and-drag "
+             "verdict | Mean-force 95 % ellipse, \\|delta\\| | Mean-force verdict |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        ellipse = (f"{100 * r.force_nearest:.2f} .. {100 * r.force_farthest:.2f} %"
+                   if math.isfinite(r.force_farthest) else "-")
+        lines.append(f"| {r.timing} | {r.label} | {r.pairs} | {_pct(r.lift)} +- {100 * r.lift_se:.2f} % | "
+                     f"{_pct(r.lift - r.q * r.lift_se)} .. {_pct(r.lift + r.q * r.lift_se)} | "
+                     f"{_pct(r.drag)} +- {100 * r.drag_se:.2f} % | {r.verdict} | {ellipse} | {r.force_verdict} |")
+    return "\n".join(lines)
+
+
+def plot_summary(results: list[VariantResult], png_path: str | Path, bar: float = hwe.BAR) -> Path:
+    """PNG: one row per rule and timing; the lift and drag changes with their 95 % intervals, and the
+    mean-force change's |delta| range over its 95 % ellipse, against the bar (dashed); colour: verdict."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(reversed(results))  # the first result at the top
+    y = np.arange(len(rows))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 0.36 * len(rows) + 1.6), sharey=True)
+    for ax, title in zip(axes, ("mean lift change (%)", "mean drag change (%)", "|mean-force change| (% of |F|)")):
+        ax.axvspan(-100 * bar if ax is not axes[2] else 0.0, 100 * bar, color="0.92", zorder=0)
+        for s in ((-1, 1) if ax is not axes[2] else (1,)):
+            ax.axvline(100 * s * bar, color="k", ls="--", lw=0.8)
+        ax.axvline(0.0, color="0.5", lw=0.6)
+        ax.set_xlabel(title)
+    for yi, r in zip(y, rows):
+        colour = _COLOURS[r.verdict]
+        for ax, v, se in ((axes[0], r.lift, r.lift_se), (axes[1], r.drag, r.drag_se)):
+            ax.errorbar(100 * v, yi, xerr=100 * r.q * se, fmt="o", color=colour, ms=4, capsize=2)
+        if math.isfinite(r.force_farthest):
+            axes[2].plot([100 * r.force_nearest, 100 * r.force_farthest], [yi, yi], color=_COLOURS[r.force_verdict],
+                         lw=3, solid_capstyle="butt")
+    axes[0].set_yticks(y)
+    axes[0].set_yticklabels([f"{r.timing}: {r.label} [{r.pairs}]" for r in rows], fontsize=8)
+    for yi, (upper, lower) in enumerate(zip(rows[1:], rows[:-1])):
+        if upper.timing != lower.timing:
+            for ax in axes:
+                ax.axhline(yi + 0.5, color="0.6", lw=0.6)
+    handles = [plt.Line2D([], [], color=c, marker="o", ls="", label=v) for v, c in _COLOURS.items()]
+    axes[2].legend(handles=handles, fontsize=8, loc="lower right", title="verdict", title_fontsize=8)
+    fig.suptitle("20-cycle 2-D hover: merged against unmanaged wake, every merge rule over its shipped complete "
+                 "pairs [n]; 95 % intervals, bar 3 % dashed", fontsize=10)
+    fig.tight_layout()
+    png_path = Path(png_path)
+    fig.savefig(png_path, dpi=110)
+    plt.close(fig)
+    return png_path
+
+
+def write_summary(out_dir: str | Path, data_dir: str | Path = hwe.DATA_DIR,
+                  progress: Callable[[str], None] | None = None) -> tuple[list[VariantResult], Path, Path]:
+    """(results, Markdown table path, PNG path) of the shipped ensembles, written in ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    if progress:
+        progress("model fingerprints (two short probe runs per timing) ...")
+    results, skipped = shipped_results(data_dir)
+    if not results:
+        raise ValueError(f"no shipped ensemble member under this machine's model fingerprints in {data_dir} "
+                         f"({skipped} records of other fingerprints)")
+    note = (f"\n\nOver all shipped complete pairs of the current model fingerprints ({skipped} records of other "
+            "fingerprints left out); where a stopping rule fixed a look, the checks' own numbers are those of "
+            "the look.\n")
+    md = out / "hover_wake_summary.md"
+    md.write_text("# 20-cycle 2-D hover wake management: every merge rule\n\n" + table_markdown(results) + note)
+    png = plot_summary(results, out / "hover_wake_summary.png")
+    return results, md, png

@@ -1,0 +1,154 @@
+"""The summary of every merge rule tried on the 20-cycle 2-D hover (fmav_mujoco.validation.hover_wake_summary),
+against hand computations on synthetic member files and against the ensemble check on the shipped ones."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from fmav_mujoco import cli
+from fmav_mujoco.validation import checks
+from fmav_mujoco.validation import hover_wake_ensemble as hwe
+from fmav_mujoco.validation import hover_wake_summary as hws
+
+CHECK = hwe.merge_settings()
+#: the records of the earlier rule name no hard_rule ("oldest")
+OLDEST = {"gamma_max": 0.5, "hard": 600, "limit": 300, "near": 1.0}
+LATER = hwe.merge_settings((("hard", 2000), ("limit", 2000)))
+
+
+def _run(cl: float, cd: float) -> list:
+    return [cl, 3.0, cd, 900]
+
+
+def _write(path, records):
+    path.write_text("".join(json.dumps(r) + "\n" for r in records))
+
+
+@pytest.fixture
+def synthetic(tmp_path):
+    """Member files of one timing: the check's merge (k 0-5, k 5 diverged) and the earlier rule (k 0-3,
+    managed runs only) in the base file, a variant (k 0-2 and 4, managed only) in its own file, and one
+    record of another model fingerprint."""
+    rng = np.random.default_rng(7)
+    u = {k: (0.8 + 0.1 * rng.standard_normal(), 1.3 + 0.05 * rng.standard_normal()) for k in range(6)}
+    m_check = {k: (u[k][0] * (1.02 + 0.03 * rng.standard_normal()), u[k][1] * 0.99) for k in range(5)}
+    m_old = {k: (u[k][0] * 1.05, u[k][1] * 1.04) for k in range(4)}
+    m_later = {k: (u[k][0] * (0.97 + 0.02 * rng.standard_normal()), u[k][1]) for k in (0, 1, 2, 4)}
+    base = [{"k": k, "model": "m", "settings": CHECK, "managed": _run(*m_check[k]) if k < 5 else None,
+             "unmanaged": _run(*u[k])} for k in range(6)]
+    base += [{"k": k, "model": "m", "settings": OLDEST, "managed": _run(*m_old[k])} for k in range(4)]
+    base.append({"k": 9, "model": "elsewhere", "settings": CHECK, "managed": _run(1, 1), "unmanaged": _run(1, 1)})
+    _write(hwe.member_path(tmp_path, "symmetric", 20, 150), base)
+    variant = [{"k": k, "model": "m", "merge": {"hard": 2000, "limit": 2000}, "settings": LATER,
+                "managed": _run(*m_later[k])} for k in (0, 1, 2, 4)]
+    _write(hwe.member_path(tmp_path, "symmetric", 20, 150, {"hard": 2000, "limit": 2000}), variant)
+    return tmp_path, u, {"check": m_check, "oldest": m_old, "later": m_later}
+
+
+def _by_rule(results):
+    return {json.dumps(r.settings, sort_keys=True): r for r in results}
+
+
+def _expected(m: dict, u: dict, i: int) -> tuple[float, float]:
+    """Change of the ratio of means over the shared k and its delta-method SE, written out by hand:
+    var(R) = var(m_k - R u_k) / (n U^2)."""
+    ks = sorted(m)
+    mv, uv = np.array([m[k][i] for k in ks]), np.array([u[k][i] for k in ks])
+    r = mv.mean() / uv.mean()
+    return r - 1.0, math.sqrt(np.var(mv - r * uv, ddof=1) / len(ks)) / uv.mean()
+
+
+def test_each_rule_is_paired_with_the_unmanaged_runs_of_its_own_members(synthetic):
+    folder, u, managed = synthetic
+    results, skipped = hws.shipped_results(folder, ("symmetric",), model=lambda t: "m", core_model=lambda t: "c")
+    assert skipped == 1  # the record of another fingerprint
+    rules = _by_rule(results)
+    assert len(rules) == 3
+    for name, settings, pairs in (("check", CHECK, 5), ("oldest", OLDEST, 4), ("later", LATER, 4)):
+        r = rules[json.dumps(settings, sort_keys=True)]
+        assert r.pairs == pairs and r.is_check == (name == "check")
+        lift, lift_se = _expected(managed[name], u, 0)
+        drag, drag_se = _expected(managed[name], u, 1)
+        assert r.lift == pytest.approx(lift, rel=1e-12) and r.lift_se == pytest.approx(lift_se, rel=1e-9, abs=1e-8)
+        assert r.drag == pytest.approx(drag, rel=1e-12, abs=1e-15)
+        assert r.drag_se == pytest.approx(drag_se, rel=1e-9, abs=1e-8)  # sqrt of a rounding difference
+        assert r.q == pytest.approx({5: 2.7764451, 4: 3.1824463}[pairs], rel=1e-6)  # Student's t, 0.975
+    assert rules[json.dumps(CHECK, sort_keys=True)].diverged == 1
+    # the earlier rule: +5 % lift and +4 % drag in every pair, so the interval is a point far outside 3 %
+    old = rules[json.dumps(OLDEST, sort_keys=True)]
+    assert old.lift == pytest.approx(0.05) and old.drag == pytest.approx(0.04) and old.verdict == "fail"
+
+
+def test_the_mean_force_range_holds_the_mean_force_change(synthetic):
+    """|delta| of the ensemble means, computed here, lies on the reported 95 % ellipse's range."""
+    folder, u, managed = synthetic
+    results, _ = hws.shipped_results(folder, ("symmetric",), model=lambda t: "m", core_model=lambda t: "c")
+    r = _by_rule(results)[json.dumps(CHECK, sort_keys=True)]
+    ks = sorted(managed["check"])
+    f_m = np.array([[managed["check"][k][1], managed["check"][k][0]] for k in ks]).mean(axis=0)
+    f_u = np.array([[u[k][1], u[k][0]] for k in ks]).mean(axis=0)
+    norm = np.linalg.norm(f_m - f_u) / np.linalg.norm(f_u)
+    assert r.force_nearest <= norm <= r.force_farthest
+
+
+def test_a_core_growth_rule_needs_its_core_fingerprint(tmp_path):
+    settings = hwe.merge_settings((("core_growth", True), ("hard", 2000), ("limit", 2000)))
+    recs = [{"k": k, "model": "m", "core_model": "c1", "settings": settings, "managed": _run(0.8, 1.3),
+             "unmanaged": _run(0.8 + 0.01 * k, 1.3)} for k in range(4)]
+    _write(hwe.member_path(tmp_path, "delayed", 20, 150), recs)
+    for core, found, skipped in (("c1", 1, 0), ("c2", 0, 4)):
+        results, n_skipped = hws.shipped_results(tmp_path, ("delayed",), model=lambda t: "m",
+                                                 core_model=lambda t, c=core: c)
+        assert (len(results), n_skipped) == (found, skipped)
+
+
+def test_rule_labels():
+    assert hws.rule_label(CHECK) == "farthest above 1000, criterion from 300"
+    assert hws.rule_label(OLDEST) == "oldest above 600, criterion from 300"
+    assert hws.rule_label(LATER) == "farthest above 2000"
+    same = hwe.merge_settings((("hard", 2000), ("hard_rule", "same_sign"), ("limit", 2000), ("v0", 0.0)))
+    assert hws.rule_label(same) == "same-sign above 2000"
+    assert hws.rule_label({**same, "core_growth": True, "near": 1.5, "gamma_max": 1.0}) == (
+        "same-sign above 2000, cap 1, near 1.5 c, core growth")
+
+
+def test_table_and_figure(synthetic, tmp_path):
+    folder, _, _ = synthetic
+    results, _ = hws.shipped_results(folder, ("symmetric",), model=lambda t: "m", core_model=lambda t: "c")
+    md = hws.table_markdown(results)
+    rows = md.splitlines()
+    assert len(rows) == 2 + len(results)
+    assert {row.replace("\\|", "").count("|") for row in rows} == {10}  # 9 columns; escaped pipes are text
+    assert "(the check's)" in md and "oldest above 600" in md
+    png = hws.plot_summary(results, tmp_path / "s.png")
+    assert png.stat().st_size > 10_000
+
+
+def test_the_shipped_check_rule_agrees_with_the_ensemble_check():
+    """Over the shipped files the summary's row for the check's merge is the ensemble check's numbers
+    (advanced and symmetric: no stopping rule limits their look)."""
+    results, _ = hws.shipped_results(timings=("advanced", "symmetric"))
+    rows = {r.timing: r for r in results if r.is_check}
+    if not rows:
+        pytest.skip("no shipped ensemble member under this machine's model fingerprint")
+    for timing, r in rows.items():
+        s = checks.section_hover_wake_ensemble(timing).data["summary"]
+        assert (r.pairs, r.verdict) == (s.pairs, s.verdict)
+        assert r.lift == pytest.approx(s.change, rel=1e-12) and r.drag_se == pytest.approx(s.drag_standard_error)
+
+
+def test_cli_writes_the_summary(tmp_path, capsys):
+    if not hws.shipped_results(timings=("symmetric",))[0]:
+        pytest.skip("no shipped ensemble member under this machine's model fingerprint")
+    assert cli.main(["validate", "hover-wake-summary", "--out-dir", str(tmp_path)]) == 0
+    assert (tmp_path / "hover_wake_summary.png").stat().st_size > 10_000
+    out = capsys.readouterr().out
+    assert "(the check's)" in out and (tmp_path / "hover_wake_summary.md").read_text().count("\n| ") >= 3
+    assert cli.main(["validate", "hover-wake-summary", "--pairs", "3"]) == 2
+
+
+def test_no_members_is_a_clear_error(tmp_path):
+    with pytest.raises(ValueError, match="no shipped ensemble member"):
+        hws.write_summary(tmp_path / "out", data_dir=tmp_path)
