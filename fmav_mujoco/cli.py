@@ -242,6 +242,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
                   f"{pct(c.lift, c.lift_se)} ({c.lift_verdict}) / {pct(c.drag, c.drag_se)} ({c.drag_verdict}); "
                   f"1 SE, batch means +- {100 * c.lift_batch_se:.2f} % / +- {100 * c.drag_batch_se:.2f} %")
                  for c in st.changes]
+        rows += [(f"{c.steps_per_cycle} against {st.reference} steps: mean force (drag, lift) change",
+                  f"({100 * c.force.delta[0]:+.2f} %, {100 * c.force.delta[1]:+.2f} %) of |F|, |delta| "
+                  f"{100 * c.force.norm:.2f} %, 95 % ellipse {100 * c.force.nearest:.2f} .. "
+                  f"{100 * c.force.farthest:.2f} % ({c.force.verdict})") for c in st.changes if c.force is not None]
         chk = st.ensemble
         rows.append((f"{st.reference}-step arm against the wake ensemble's {chk.runs} stored unmanaged runs",
                      f"lift {pct(chk.lift, chk.lift_se)}, drag {pct(chk.drag, chk.drag_se)} (1 SE; no pairs)"))

@@ -40,6 +40,29 @@ def test_a_scaled_arm_gives_its_scale_exactly():
     assert s.lift_se[150] == pytest.approx(base.std(ddof=1) / math.sqrt(40), rel=1e-12)
 
 
+def test_the_mean_force_change_is_the_force_vector_change():
+    """Each arm's mean force vector (drag, lift), computed here: the step change of the mean force is
+    (F_arm - F_150) / |F_150|; with every run of the arm scaled by one factor in lift and drag its 95 %
+    ellipse hugs |delta| = factor - 1, so 10 % fails the 3 % bar and 1 % passes; below 3 members, none."""
+    rng = np.random.default_rng(5)
+    lift = 0.28 + 0.07 * rng.standard_normal(30)
+    drag = 1.95 + 0.1 * rng.standard_normal(30)
+    recs = [_run(150, k, lift[k], drag[k]) for k in range(30)]
+    recs += [_run(300, k, 1.1 * lift[k], 1.1 * drag[k]) for k in range(30)]
+    recs += [_run(75, k, 1.01 * lift[k], 1.01 * drag[k]) for k in range(30)]
+    by = {c.steps_per_cycle: c for c in hsc.summarise_study(_runs(recs), "delayed").changes}
+    f150 = np.array([drag.mean(), lift.mean()])
+    for steps, factor, verdict in ((300, 1.1, "fail"), (75, 1.01, "pass")):
+        f = by[steps].force
+        assert np.allclose(f.delta, (factor - 1.0) * f150 / np.linalg.norm(f150), rtol=1e-9, atol=1e-15)
+        assert f.norm == pytest.approx(factor - 1.0, rel=1e-9)
+        # the ratio is exact in every pair, only the direction of F scatters: a thin ellipse about |delta|
+        assert f.nearest <= factor - 1.0 <= f.farthest < 1.001 * (factor - 1.0)
+        assert f.verdict == verdict
+    two = [r for r in recs if r["k"] < 2]
+    assert all(c.force is None for c in hsc.summarise_study(_runs(two), "delayed").changes)
+
+
 def test_only_members_complete_and_finite_in_every_arm_enter():
     recs = [_run(150, k, 0.3 + 0.01 * k) for k in range(7)] + [_run(300, k, 0.4 + 0.01 * k) for k in range(5)]
     recs += [_run(75, k, 0.2 + 0.01 * k) for k in range(7)]

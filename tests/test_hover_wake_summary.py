@@ -18,6 +18,10 @@ OLDEST = {"gamma_max": 0.5, "hard": 600, "limit": 300, "near": 1.0}
 LATER = hwe.merge_settings((("hard", 2000), ("limit", 2000)))
 
 
+def _key(settings):
+    return json.dumps(hws.normal_settings(settings), sort_keys=True)
+
+
 def _run(cl: float, cd: float) -> list:
     return [cl, 3.0, cd, 900]
 
@@ -40,6 +44,11 @@ def synthetic(tmp_path):
              "unmanaged": _run(*u[k])} for k in range(6)]
     base += [{"k": k, "model": "m", "settings": OLDEST, "managed": _run(*m_old[k])} for k in range(4)]
     base.append({"k": 9, "model": "elsewhere", "settings": CHECK, "managed": _run(1, 1), "unmanaged": _run(1, 1)})
+    base.append({"k": 6, "model": "m", "settings": CHECK, "managed": _run(0.8, 1.3), "unmanaged": None})  # diverged
+    base.append({"k": 7, "model": "m", "settings": CHECK, "managed": _run(0.8, 1.3)})  # no unmanaged run of k 7
+    base.append({"k": 8, "model": "m", "managed": _run(0.8, 1.3)})  # no settings: not used
+    lonely = hwe.merge_settings((("hard", 3000), ("limit", 3000)))
+    base += [{"k": k, "model": "m", "settings": lonely, "managed": _run(0.8, 1.3)} for k in (10, 11)]
     _write(hwe.member_path(tmp_path, "symmetric", 20, 150), base)
     variant = [{"k": k, "model": "m", "merge": {"hard": 2000, "limit": 2000}, "settings": LATER,
                 "managed": _run(*m_later[k])} for k in (0, 1, 2, 4)]
@@ -48,7 +57,7 @@ def synthetic(tmp_path):
 
 
 def _by_rule(results):
-    return {json.dumps(r.settings, sort_keys=True): r for r in results}
+    return {_key(r.settings): r for r in results}
 
 
 def _expected(m: dict, u: dict, i: int) -> tuple[float, float]:
@@ -63,11 +72,11 @@ def _expected(m: dict, u: dict, i: int) -> tuple[float, float]:
 def test_each_rule_is_paired_with_the_unmanaged_runs_of_its_own_members(synthetic):
     folder, u, managed = synthetic
     results, skipped = hws.shipped_results(folder, ("symmetric",), model=lambda t: "m", core_model=lambda t: "c")
-    assert skipped == 1  # the record of another fingerprint
+    assert skipped == 4  # another fingerprint, no settings, and the two runs of a rule with no unmanaged run
     rules = _by_rule(results)
     assert len(rules) == 3
     for name, settings, pairs in (("check", CHECK, 5), ("oldest", OLDEST, 4), ("later", LATER, 4)):
-        r = rules[json.dumps(settings, sort_keys=True)]
+        r = rules[_key(settings)]
         assert r.pairs == pairs and r.is_check == (name == "check")
         lift, lift_se = _expected(managed[name], u, 0)
         drag, drag_se = _expected(managed[name], u, 1)
@@ -75,22 +84,54 @@ def test_each_rule_is_paired_with_the_unmanaged_runs_of_its_own_members(syntheti
         assert r.drag == pytest.approx(drag, rel=1e-12, abs=1e-15)
         assert r.drag_se == pytest.approx(drag_se, rel=1e-9, abs=1e-8)  # sqrt of a rounding difference
         assert r.q == pytest.approx({5: 2.7764451, 4: 3.1824463}[pairs], rel=1e-6)  # Student's t, 0.975
-    assert rules[json.dumps(CHECK, sort_keys=True)].diverged == 1
+    check = rules[_key(CHECK)]
+    assert (check.diverged, check.managed_only) == (2, 1)  # k 5 (managed), k 6 (unmanaged); k 7
     # the earlier rule: +5 % lift and +4 % drag in every pair, so the interval is a point far outside 3 %
-    old = rules[json.dumps(OLDEST, sort_keys=True)]
+    old = rules[_key(OLDEST)]
     assert old.lift == pytest.approx(0.05) and old.drag == pytest.approx(0.04) and old.verdict == "fail"
 
 
-def test_the_mean_force_range_holds_the_mean_force_change(synthetic):
-    """|delta| of the ensemble means, computed here, lies on the reported 95 % ellipse's range."""
+def _force_delta(m: dict, u: dict) -> np.ndarray:
+    """(F_managed - F_unmanaged) / |F_unmanaged| of the ensemble means, F = (drag, lift), by hand."""
+    ks = sorted(m)
+    f_m = np.array([[m[k][1], m[k][0]] for k in ks]).mean(axis=0)
+    f_u = np.array([[u[k][1], u[k][0]] for k in ks]).mean(axis=0)
+    return (f_m - f_u) / np.linalg.norm(f_u)
+
+
+def test_the_mean_force_change_is_the_change_of_the_force_vector(synthetic):
+    """delta, computed here, is the reported one, inside its 95 % range, and the verdict is that range
+    against the 3 % bar; the earlier rule's +5 % lift and +4 % drag in every pair put the whole range
+    above the bar: fail."""
     folder, u, managed = synthetic
     results, _ = hws.shipped_results(folder, ("symmetric",), model=lambda t: "m", core_model=lambda t: "c")
-    r = _by_rule(results)[json.dumps(CHECK, sort_keys=True)]
-    ks = sorted(managed["check"])
-    f_m = np.array([[managed["check"][k][1], managed["check"][k][0]] for k in ks]).mean(axis=0)
-    f_u = np.array([[u[k][1], u[k][0]] for k in ks]).mean(axis=0)
-    norm = np.linalg.norm(f_m - f_u) / np.linalg.norm(f_u)
-    assert r.force_nearest <= norm <= r.force_farthest
+    rules = _by_rule(results)
+    for name, settings in (("check", CHECK), ("oldest", OLDEST), ("later", LATER)):
+        r = rules[_key(settings)]
+        delta = _force_delta(managed[name], u)
+        assert np.allclose(r.force_delta, delta, rtol=1e-12, atol=1e-15)
+        assert r.force_nearest <= np.linalg.norm(delta) <= r.force_farthest
+        expected = "pass" if r.force_farthest < 0.03 else "fail" if r.force_nearest > 0.03 else "undecided"
+        assert r.force_verdict == expected
+    old = rules[_key(OLDEST)]
+    assert old.force_nearest > 0.03 and old.force_verdict == "fail"
+    assert old.lift_verdict == old.drag_verdict == old.verdict == "fail"
+
+
+def test_below_three_pairs_the_mean_force_is_not_judged(tmp_path):
+    recs = [{"k": k, "model": "m", "settings": CHECK, "managed": _run(0.8, 1.3), "unmanaged": _run(0.7 + 0.1 * k, 1.3)}
+            for k in range(2)]
+    _write(hwe.member_path(tmp_path, "advanced", 20, 150), recs)
+    (r,), _ = hws.shipped_results(tmp_path, ("advanced",), model=lambda t: "m", core_model=lambda t: "c")
+    assert r.pairs == 2 and math.isnan(r.force_farthest) and r.force_verdict == "undecided"
+    assert np.isfinite(r.force_delta).all()
+
+
+def test_settings_that_differ_only_in_how_they_are_written_are_one_rule():
+    assert hws.normal_settings({**OLDEST, "gamma_max": 1}) == hws.normal_settings({**OLDEST, "gamma_max": 1.0,
+                                                                                  "hard_rule": "oldest"})
+    assert hws.normal_settings(CHECK) == hws.normal_settings({**CHECK, "v0": 1e-3, "core_growth": False})
+    assert hws.normal_settings(CHECK) != hws.normal_settings(OLDEST)
 
 
 def test_a_core_growth_rule_needs_its_core_fingerprint(tmp_path):
@@ -107,7 +148,7 @@ def test_a_core_growth_rule_needs_its_core_fingerprint(tmp_path):
 def test_rule_labels():
     assert hws.rule_label(CHECK) == "farthest above 1000, criterion from 300"
     assert hws.rule_label(OLDEST) == "oldest above 600, criterion from 300"
-    assert hws.rule_label(LATER) == "farthest above 2000"
+    assert hws.rule_label(LATER) == "farthest above 2000, criterion from 2000"  # the criterion acts above 2000
     same = hwe.merge_settings((("hard", 2000), ("hard_rule", "same_sign"), ("limit", 2000), ("v0", 0.0)))
     assert hws.rule_label(same) == "same-sign above 2000"
     assert hws.rule_label({**same, "core_growth": True, "near": 1.5, "gamma_max": 1.0}) == (
@@ -120,7 +161,7 @@ def test_table_and_figure(synthetic, tmp_path):
     md = hws.table_markdown(results)
     rows = md.splitlines()
     assert len(rows) == 2 + len(results)
-    assert {row.replace("\\|", "").count("|") for row in rows} == {10}  # 9 columns; escaped pipes are text
+    assert {row.replace("\\|", "").count("|") for row in rows} == {11}  # 10 columns; escaped pipes are text
     assert "(the check's)" in md and "oldest above 600" in md
     png = hws.plot_summary(results, tmp_path / "s.png")
     assert png.stat().st_size > 10_000
@@ -136,7 +177,11 @@ def test_the_shipped_check_rule_agrees_with_the_ensemble_check():
     for timing, r in rows.items():
         s = checks.section_hover_wake_ensemble(timing).data["summary"]
         assert (r.pairs, r.verdict) == (s.pairs, s.verdict)
-        assert r.lift == pytest.approx(s.change, rel=1e-12) and r.drag_se == pytest.approx(s.drag_standard_error)
+        assert (r.lift, r.lift_se, r.drag, r.drag_se) == pytest.approx(
+            (s.change, s.standard_error, s.drag_change, s.drag_standard_error), rel=1e-12)
+        fc = checks.section_hover_wake_mean_force(timing).data["force_change"]
+        assert (r.force_nearest, r.force_farthest, r.force_verdict) == (fc.nearest, fc.farthest, fc.verdict)
+        assert r.force_delta == pytest.approx(fc.delta, rel=1e-12)
 
 
 def test_cli_writes_the_summary(tmp_path, capsys):
@@ -145,7 +190,9 @@ def test_cli_writes_the_summary(tmp_path, capsys):
     assert cli.main(["validate", "hover-wake-summary", "--out-dir", str(tmp_path)]) == 0
     assert (tmp_path / "hover_wake_summary.png").stat().st_size > 10_000
     out = capsys.readouterr().out
-    assert "(the check's)" in out and (tmp_path / "hover_wake_summary.md").read_text().count("\n| ") >= 3
+    results, _ = hws.shipped_results()
+    table = (tmp_path / "hover_wake_summary.md").read_text()
+    assert "(the check's)" in out and table.count("\n| ") == len(results) + 1  # a row each, and the rule line
     assert cli.main(["validate", "hover-wake-summary", "--pairs", "3"]) == 2
 
 

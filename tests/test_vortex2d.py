@@ -120,8 +120,8 @@ def test_wake_management_at_45_deg_over_100_chords():
 DELAYED_ENSEMBLE = ("the stricter reading (lift and drag each within 3 %; the acceptance is the mean force, "
                     "test_wake_management_over_20_hover_cycles_on_the_mean_force): undecided at the decisive look "
                     "(480 pairs, set beforehand), lift -4.94 % +- 1.48 % (95 % -7.84 .. -2.03 %), drag +0.73 % "
-                    "+- 0.39 % (1 SE); merging lowers the small delayed lift (C_L 0.28) by 2-8 %, about 0.014, "
-                    "the measured error budget of merging for this timing")
+                    "+- 0.39 % (1 SE); merging biases the small delayed lift (C_L 0.28) by -2 to -8 % (95 %), "
+                    "about -0.014")
 
 
 @pytest.mark.parametrize("timing", ["advanced"])

@@ -558,7 +558,7 @@ def section_hover_wake_ensemble(timing: str) -> CheckResult:
                   f"above its pair's in {s.peak_managed_above} of {s.pairs}; verdict {s.verdict}"
                   + ("" if s.verdict != "undecided" else f"; to decide: {hwe.to_decide_text(s)}"))
     return _result(f"section.hover_wake_ensemble_{timing}", f"2-D hover, {timing} rotation, 20 cycles, ensemble: "
-                   "far end of the 95 % interval of the mean-force change", reach, 0.0, hwe.BAR, "-",
+                   "far end of the 95 % intervals of the mean lift and drag changes", reach, 0.0, hwe.BAR, "-",
                    s.verdict == "pass", "issue 3, stricter reading (lift and drag each; acceptance: the mean "
                    "force vector)", "verdict pass (interval inside +-tol)", detail=detail,
                    summary=s)

@@ -85,6 +85,13 @@ differ most in cycles 2-5 (C_L 0.852 / 0.941 / 0.989 at 75 / 150 / 300 steps, dr
 0.874, drag 1.293 / 1.242 / 1.255), so the agreement of the 20-cycle mean lift is partly a cancellation
 of the two; the first cycle's members scatter by an SD of only 0.0013 in C_L.
 
+The mean force vector of each arm, (mean drag, mean lift) in the stroke frame, against the 150-step
+arm's (``ArmChange.force``, :func:`.mean_force_change.force_change`; computed on 2026-12-25 from the
+shipped records, after both looks): delayed, 300 steps (-0.71 %, +1.73 %) of |F|, |delta| 1.87 %,
+95 % ellipse 0.65 .. 4.05 % (undecided), 75 steps |delta| 0.38 % (0 .. 2.88 %); symmetric, 300 steps
+(+1.68 %, +0.18 %), |delta| 1.69 %, ellipse 0.68 .. 3.58 % (undecided), 75 steps 1.02 % (0.42 ..
+2.65 %).
+
 Runs are written one JSON line each as they finish (the file carries the timing and cycles; every
 record its step count, member k, its phase offset in rad and the model's fingerprint,
 :func:`.hover_wake_ensemble.model_fingerprint`), so an interrupted study resumes; records with another
@@ -107,6 +114,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from . import hover_wake_ensemble as hwe
+from .mean_force_change import ForceChange, force_change
 
 PHASE_STEP = 1e-6
 _FIRST_LADDER = 1e-6  # the phase step of records that do not store their phase offset
@@ -186,7 +194,9 @@ def complete_members(runs: dict[tuple[int, int], dict], steps: tuple[int, ...]) 
 class ArmChange:
     """One step count against the reference over the common members: relative changes of the
     ensemble means of C_L and of the drag coefficient, their SEs (delta method; ``*_batch_se``: batch
-    means over neighbouring k, nan below 2 blocks) and the verdicts against the bar."""
+    means over neighbouring k, nan below 2 blocks) and the verdicts against the bar; ``force``: the
+    change of the mean force vector (drag, lift) in the stroke frame as a fraction of the reference
+    arm's |F|, with its 95 % ellipse (:func:`.mean_force_change.force_change`; None below 3 members)."""
 
     steps_per_cycle: int
     lift: float
@@ -197,6 +207,7 @@ class ArmChange:
     drag_batch_se: float
     lift_verdict: str
     drag_verdict: str
+    force: ForceChange | None = None
 
 
 @dataclass
@@ -253,7 +264,12 @@ def summarise_study(runs: dict[tuple[int, int], dict], timing: str, steps: tuple
             change, se, _, _ = hwe._ratio_and_error(m, u)
             res.append((change, se, hwe.batch_means_error(m, u)))
         (lc, ls, lb), (dc, ds, db) = res
-        out.changes.append(ArmChange(s, lc, ls, lb, dc, ds, db, _verdict(lc, ls, dof, bar), _verdict(dc, ds, dof, bar)))
+        force = None
+        if len(good) >= 3:
+            arm, ref = (np.array([[v[2], v[0]] for v in arms[x].values()]) for x in (s, reference))
+            force = force_change(arm[:, 0], arm[:, 1], ref[:, 0], ref[:, 1], bar, hwe.BATCH)
+        out.changes.append(ArmChange(s, lc, ls, lb, dc, ds, db, _verdict(lc, ls, dof, bar), _verdict(dc, ds, dof, bar),
+                                     force))
     return out
 
 

@@ -1,24 +1,27 @@
-"""Every merge rule tried on the 20-cycle 2-D hover, from the shipped ensembles, in one table and one
-figure (``fmav validate hover-wake-summary``; reads records, runs nothing but the fingerprint probes).
+"""Every merge rule whose runs are shipped for the 20-cycle 2-D hover, in one table and one figure
+(``fmav validate hover-wake-summary``; reads records, runs nothing but the fingerprint probes).
 
-The wake-management question of issue 3 (:mod:`.hover_wake_ensemble`) was asked of eleven merge rules
-over three rotation timings across several sessions, each result in its own member file and its own
-paragraph. This module reads every shipped record of the current model fingerprint, groups the
-managed runs by the full merge settings they ran with (a record's ``"settings"``, so records of the
-earlier "oldest" rule that share a file with the check's merge stay apart), pairs each with the
-unmanaged run of the same member k wherever that is stored, and gives for each group, over all its
-complete pairs:
+The wake-management question of issue 3 (:mod:`.hover_wake_ensemble`) was asked of one merge rule
+after another over three rotation timings across several sessions, each result in its own member
+file and its own paragraph. This module reads every shipped record of the current model fingerprint,
+groups the managed runs by the full merge settings they ran with (a record's ``"settings"``,
+normalised by :func:`normal_settings`, so records of the earlier "oldest" rule that share a file
+with the check's merge stay apart), pairs each with the unmanaged run of the same member k wherever
+that is stored (under one fingerprint the unmanaged run of a k is one deterministic run, whichever
+file holds it: so a rule's pairs can be more than its own file's complete records), and gives for
+each group, over all its complete pairs:
 
 - the change of the ensemble mean lift and drag (managed over unmanaged minus 1; C_L on U_max, drag
-  opposing the stroke, both per unit span, stroke frame) with the 95 % Student-t interval and the
-  lift-and-drag verdict of :func:`.hover_wake_ensemble.summarise`;
-- the mean-force reading of :mod:`.mean_force_change`: the nearest and farthest |delta| on the 95 %
-  ellipse of delta = (F_managed - F_unmanaged) / |F_unmanaged|, F = (mean drag, mean lift), and its
-  verdict.
+  opposing the stroke, both per unit span, stroke frame) with the 95 % Student-t interval, each
+  component's verdict and the lift-and-drag verdict of :func:`.hover_wake_ensemble.summarise`;
+- the mean-force reading of :mod:`.mean_force_change`: delta = (F_managed - F_unmanaged) /
+  |F_unmanaged|, F = (mean drag, mean lift), the nearest and farthest |delta| on its 95 % ellipse,
+  and its verdict.
 
 Over all complete pairs: where a stopping rule fixed a look (the delayed timing's check, k < 480 for
 lift and drag, k = 480-713 for the mean force), the checks' own numbers are those of the look and
-this table is a reading over everything shipped, not a decision.
+this table is a reading over everything shipped, not a decision. Rules tried only in runs that were
+not shipped (the symmetric diagnostics of :mod:`.hover_wake_ensemble`) are not in it.
 """
 
 from __future__ import annotations
@@ -38,52 +41,77 @@ TIMINGS = ("advanced", "symmetric", "delayed")
 #: the ensembles' setup: cycles per run and steps per cycle
 CYCLES, STEPS_PER_CYCLE = 20, 150
 _COLOURS = {"pass": "C2", "undecided": "C1", "fail": "C3"}
+#: what a record's settings mean where they do not name a field (records predating the field)
+_IMPLIED = {"hard_rule": "oldest", "v0": 1e-3, "core_growth": False}
+
+Settings = dict[str, float | int | str | bool]
+
+
+def normal_settings(settings: Settings) -> Settings:
+    """A record's merge settings with the fields it leaves out filled in as they ran (``_IMPLIED``),
+    counts as int and other numbers as float, so that equal rules compare and group as equal."""
+    out: Settings = {}
+    for name, value in {**_IMPLIED, **settings}.items():
+        if isinstance(value, bool) or isinstance(value, str):
+            out[name] = value
+        elif name in ("limit", "hard"):
+            out[name] = int(value)
+        else:
+            out[name] = float(value)
+    return dict(sorted(out.items()))
 
 
 @dataclass(frozen=True)
 class VariantResult:
     """One merge rule on one timing, over its complete pairs.
 
-    settings: the full merge settings of its managed runs (``Amalgamation`` fields; a record without
-    "hard_rule" ran the "oldest" rule); is_check: they are ``checks.HOVER_WAKE_MERGE``; pairs:
-    complete pairs (a member with a diverged run is out); diverged: such members;
-    lift, drag: change of the ensemble mean (fraction); lift_se, drag_se: 1 SE; q: Student's t
-    quantile (0.975) at pairs - 1 degrees of freedom; verdict: lift and drag each against the 3 % bar;
-    force_nearest, force_farthest: |delta| range over the 95 % ellipse of the mean-force change
-    (nan below 3 pairs); force_verdict: its verdict against the same bar.
+    settings: the normalised merge settings of its managed runs (:func:`normal_settings`,
+    ``Amalgamation`` fields); is_check: they are ``checks.HOVER_WAKE_MERGE``; pairs: complete pairs
+    (a member with a diverged run is out); managed_only: managed runs with no unmanaged run of their k
+    stored; diverged: members with a diverged run; lift, drag: change of the ensemble mean
+    (fraction); lift_se, drag_se: 1 SE; q: Student's t quantile (0.975) at pairs - 1 degrees of
+    freedom; lift_verdict, drag_verdict: each against the 3 % bar; verdict: both together;
+    force_delta: the mean-force change (drag, lift) as a fraction of |F_unmanaged|; force_nearest,
+    force_farthest: |delta| over its 95 % ellipse (nan below 3 pairs); force_verdict: its verdict
+    against the same bar.
     """
 
     timing: str
-    settings: dict
+    settings: Settings
     is_check: bool
     pairs: int
+    managed_only: int
     diverged: int
     lift: float
     lift_se: float
     drag: float
     drag_se: float
     q: float
+    lift_verdict: str
+    drag_verdict: str
     verdict: str
+    force_delta: tuple[float, float]
     force_nearest: float
     force_farthest: float
     force_verdict: str
 
     @property
     def label(self) -> str:
+        """The rule in words (:func:`rule_label`), marked where it is the check's merge."""
         return rule_label(self.settings) + (" (the check's)" if self.is_check else "")
 
 
-def rule_label(settings: dict) -> str:
-    """A merge rule in words, from its full settings (see :class:`~fmav_mujoco.aero.vortex2d.Amalgamation`)."""
-    rule = settings.get("hard_rule", "oldest")
-    parts = [f"{rule.replace('_', '-')} above {settings['hard']}"]
-    if settings["limit"] < settings["hard"] and settings.get("v0", 1e-3) > 0.0:
-        parts.append(f"criterion from {settings['limit']}")
-    if settings.get("gamma_max", 0.5) != 0.5:
-        parts.append(f"cap {settings['gamma_max']:g}")
-    if settings.get("near", 1.0) != 1.0:
-        parts.append(f"near {settings['near']:g} c")
-    if settings.get("core_growth", False):
+def rule_label(settings: Settings) -> str:
+    """A merge rule in words, from its settings (see :class:`~fmav_mujoco.aero.vortex2d.Amalgamation`)."""
+    s = normal_settings(settings)
+    parts = [f"{str(s['hard_rule']).replace('_', '-')} above {s['hard']}"]
+    if s["v0"] > 0.0:
+        parts.append(f"criterion from {s['limit']}")
+    if s.get("gamma_max", 0.5) != 0.5:
+        parts.append(f"cap {s['gamma_max']:g}")
+    if s.get("near", 1.0) != 1.0:
+        parts.append(f"near {s['near']:g} c")
+    if s["core_growth"]:
         parts.append("core growth")
     return ", ".join(parts)
 
@@ -95,52 +123,63 @@ def _record_files(data_dir: Path, timing: str) -> list[Path]:
 
 def gather(data_dir: str | Path, timing: str, model: str, core_model: Callable[[], str]
            ) -> tuple[dict[int, dict], dict[str, dict[int, dict]], int]:
-    """(unmanaged runs by k, managed runs by settings (JSON text) and k, records not used) of one
-    timing's member files in ``data_dir``. Only records whose "model" is ``model`` are used, and of a
-    variant with core growth only those whose "core_model" is ``core_model()`` (called only then)."""
+    """(unmanaged runs by k, managed runs by normalised settings (JSON text) and k, records not used)
+    of one timing's member files in ``data_dir``. Only records whose "model" is ``model`` are used; a
+    managed run with growing cores only where its record's "core_model" is ``core_model()`` (called
+    only then; its record's unmanaged run is used either way); a managed run without "settings" is
+    not used. The first record of a k found is kept."""
     unmanaged: dict[int, dict] = {}
     managed: dict[str, dict[int, dict]] = {}
     skipped = 0
     for path in _record_files(Path(data_dir), timing):
         for rec in hwe.load_members(path):
-            settings = rec.get("settings")
-            other_core = bool((settings or {}).get("core_growth")) and rec.get("core_model") != core_model()
-            if rec.get("model") != model or other_core:
+            if rec.get("model") != model:
                 skipped += 1
                 continue
             k = int(rec["k"])
             if "unmanaged" in rec:
                 unmanaged.setdefault(k, {key: rec[key] for key in ("unmanaged", "unmanaged_cycles") if key in rec})
-            if "managed" in rec and settings is not None:
-                group = managed.setdefault(json.dumps(settings, sort_keys=True), {})
-                group.setdefault(k, {key: rec[key] for key in ("managed", "managed_cycles") if key in rec})
+            if "managed" not in rec:
+                continue
+            settings = rec.get("settings")
+            if settings is None or (settings.get("core_growth") and rec.get("core_model") != core_model()):
+                skipped += 1
+                continue
+            group = managed.setdefault(json.dumps(normal_settings(settings)), {})
+            group.setdefault(k, {key: rec[key] for key in ("managed", "managed_cycles") if key in rec})
     return unmanaged, managed, skipped
 
 
-def summarise_variant(timing: str, settings: dict, is_check: bool, members: list[dict]) -> VariantResult:
-    """The :class:`VariantResult` of one rule's paired members (records with "k", "managed", "unmanaged")."""
+def summarise_variant(timing: str, settings: Settings, is_check: bool, members: list[dict]) -> VariantResult:
+    """The :class:`VariantResult` of one rule's members (records with "k", "managed" and, where one is
+    stored, "unmanaged"; a value None is a diverged run)."""
     s = hwe.summarise(members)
     done = hwe.complete_members([r for r in members if r.get("managed") is not None and r.get("unmanaged") is not None])
-    nearest = farthest = math.nan
-    force_verdict = "undecided"
-    if len(done) >= 3:
+    delta, nearest, farthest, force_verdict = (math.nan, math.nan), math.nan, math.nan, "undecided"
+    if done:
         arm = {a: np.array([[r[a][2], r[a][0]] for r in done]) for a in ("managed", "unmanaged")}
         fc = force_change(arm["managed"][:, 0], arm["managed"][:, 1], arm["unmanaged"][:, 0],
                           arm["unmanaged"][:, 1], hwe.BAR, hwe.BATCH)
-        nearest, farthest, force_verdict = fc.nearest, fc.farthest, fc.verdict
-    return VariantResult(timing, settings, is_check, s.pairs, len(s.diverged), s.change, s.standard_error,
-                         s.drag_change, s.drag_standard_error, hwe.quantile95(s.dof), s.verdict, nearest, farthest,
-                         force_verdict)
+        delta = fc.delta
+        if len(done) >= 3:
+            nearest, farthest, force_verdict = fc.nearest, fc.farthest, fc.verdict
+    managed_only = sum(1 for r in members if r.get("managed") is not None and "unmanaged" not in r)
+    return VariantResult(timing, settings, is_check, s.pairs, managed_only, len(s.diverged), s.change,
+                         s.standard_error, s.drag_change, s.drag_standard_error, hwe.quantile95(s.dof),
+                         hwe.verdict(s.change, s.standard_error, hwe.BAR, s.dof),
+                         hwe.verdict(s.drag_change, s.drag_standard_error, hwe.BAR, s.drag_dof), s.verdict,
+                         delta, nearest, farthest, force_verdict)
 
 
 def shipped_results(data_dir: str | Path = hwe.DATA_DIR, timings: tuple[str, ...] = TIMINGS,
                     model: Callable[[str], str] = hwe.model_fingerprint,
                     core_model: Callable[[str], str] = hwe.core_fingerprint) -> tuple[list[VariantResult], int]:
     """Every merge rule's result on every timing from the member files in ``data_dir`` (rules in order
-    of their first record), and the number of records left out (another model fingerprint, or a core
-    variant's other core fingerprint). ``model`` and ``core_model`` give a timing's fingerprints
-    (defaults: this code's, by their probe runs)."""
-    check = hwe.merge_settings()  # the check's merge, every setting named
+    of their first record), and the number of records left out (another model fingerprint, a core
+    variant's other core fingerprint, a managed run without settings, or a rule none of whose members
+    has an unmanaged run stored). ``model`` and ``core_model`` give a timing's fingerprints (defaults:
+    this code's, by their probe runs)."""
+    check = normal_settings(hwe.merge_settings())  # the check's merge
     results: list[VariantResult] = []
     skipped_all = 0
     for timing in timings:
@@ -149,7 +188,8 @@ def shipped_results(data_dir: str | Path = hwe.DATA_DIR, timings: tuple[str, ...
         for key, runs in managed.items():
             settings = json.loads(key)
             members = [{"k": k, **run, **unmanaged.get(k, {})} for k, run in sorted(runs.items())]
-            if not any(m.get("unmanaged") for m in members):
+            if not any("unmanaged" in m for m in members):
+                skipped_all += len(members)
                 continue
             results.append(summarise_variant(timing, settings, settings == check, members))
     return results, skipped_all
@@ -160,14 +200,17 @@ def _pct(v: float) -> str:
 
 
 def table_markdown(results: list[VariantResult]) -> str:
-    """The results as a Markdown table (changes +- 1 SE, 95 % intervals, both readings' verdicts)."""
-    lines = ["| Timing | Merge rule | Pairs | Lift change (1 SE) | Lift 95 % | Drag change (1 SE) | Lift-and-drag "
-             "verdict | Mean-force 95 % ellipse, \\|delta\\| | Mean-force verdict |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    """The results as a Markdown table (changes +- 1 SE, 95 % intervals, both readings' verdicts; the
+    managed runs without an unmanaged run of their k, and the members with a diverged run, counted)."""
+    lines = ["| Timing | Merge rule | Pairs | Managed alone / diverged | Lift change (1 SE) | Lift 95 % | "
+             "Drag change (1 SE) | Lift-and-drag verdict | Mean-force 95 % ellipse, \\|delta\\| | Mean-force verdict |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         ellipse = (f"{100 * r.force_nearest:.2f} .. {100 * r.force_farthest:.2f} %"
                    if math.isfinite(r.force_farthest) else "-")
-        lines.append(f"| {r.timing} | {r.label} | {r.pairs} | {_pct(r.lift)} +- {100 * r.lift_se:.2f} % | "
+        label = r.label.replace("|", "\\|")
+        lines.append(f"| {r.timing} | {label} | {r.pairs} | {r.managed_only} / {r.diverged} | "
+                     f"{_pct(r.lift)} +- {100 * r.lift_se:.2f} % | "
                      f"{_pct(r.lift - r.q * r.lift_se)} .. {_pct(r.lift + r.q * r.lift_se)} | "
                      f"{_pct(r.drag)} +- {100 * r.drag_se:.2f} % | {r.verdict} | {ellipse} | {r.force_verdict} |")
     return "\n".join(lines)
@@ -175,7 +218,8 @@ def table_markdown(results: list[VariantResult]) -> str:
 
 def plot_summary(results: list[VariantResult], png_path: str | Path, bar: float = hwe.BAR) -> Path:
     """PNG: one row per rule and timing; the lift and drag changes with their 95 % intervals, and the
-    mean-force change's |delta| range over its 95 % ellipse, against the bar (dashed); colour: verdict."""
+    mean-force change's |delta| range over its 95 % ellipse, against the bar (dashed); colour: each
+    panel's own verdict (the lift's, the drag's, the mean force's)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -191,9 +235,9 @@ def plot_summary(results: list[VariantResult], png_path: str | Path, bar: float 
         ax.axvline(0.0, color="0.5", lw=0.6)
         ax.set_xlabel(title)
     for yi, r in zip(y, rows):
-        colour = _COLOURS[r.verdict]
-        for ax, v, se in ((axes[0], r.lift, r.lift_se), (axes[1], r.drag, r.drag_se)):
-            ax.errorbar(100 * v, yi, xerr=100 * r.q * se, fmt="o", color=colour, ms=4, capsize=2)
+        for ax, v, se, verdict in ((axes[0], r.lift, r.lift_se, r.lift_verdict),
+                                   (axes[1], r.drag, r.drag_se, r.drag_verdict)):
+            ax.errorbar(100 * v, yi, xerr=100 * r.q * se, fmt="o", color=_COLOURS[verdict], ms=4, capsize=2)
         if math.isfinite(r.force_farthest):
             axes[2].plot([100 * r.force_nearest, 100 * r.force_farthest], [yi, yi], color=_COLOURS[r.force_verdict],
                          lw=3, solid_capstyle="butt")
@@ -205,7 +249,7 @@ def plot_summary(results: list[VariantResult], png_path: str | Path, bar: float 
                 ax.axhline(yi + 0.5, color="0.6", lw=0.6)
     handles = [plt.Line2D([], [], color=c, marker="o", ls="", label=v) for v, c in _COLOURS.items()]
     axes[2].legend(handles=handles, fontsize=8, loc="lower right", title="verdict", title_fontsize=8)
-    fig.suptitle("20-cycle 2-D hover: merged against unmanaged wake, every merge rule over its shipped complete "
+    fig.suptitle("20-cycle 2-D hover: merged against unmanaged wake, every shipped merge rule over its complete "
                  "pairs [n]; 95 % intervals, bar 3 % dashed", fontsize=10)
     fig.tight_layout()
     png_path = Path(png_path)

@@ -182,7 +182,10 @@ def force_change(drag_managed: np.ndarray, lift_managed: np.ndarray, drag_unmana
     # d delta / d f_m = I / |f_u|; d delta / d f_u = -(I + delta u^T) / |f_u|, u = f_u / |f_u|
     jac = np.hstack([np.eye(2), -(np.eye(2) + np.outer(delta, f_u / size))]) / size
     cov = jac @ (np.cov(x.T) / n) @ jac.T
-    cov = 0.5 * (cov + cov.T)
+    # J C J^T is positive semi-definite; rounding can leave a tiny negative eigenvalue where the pairs'
+    # scatter is (nearly) degenerate, which the ellipse would refuse
+    w, v = np.linalg.eigh(0.5 * (cov + cov.T))
+    cov = (v * np.clip(w, 0.0, None)) @ v.T
     radius = hotelling_radius95(n)
     nearest, farthest = ellipse_norm_range(delta, cov, radius)
     verdict = "pass" if farthest < bar else "fail" if nearest > bar else "undecided"
