@@ -222,7 +222,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
         _print("wrote " + ", ".join(str(p) for p in paths))
         return 1 if (args.strict and s.verdict != "pass") else 0
     if args.suite == "hover-step-convergence":
-        from .validation.hover_step_convergence import DEFAULT_STEPS, run_study
+        from .validation.hover_step_convergence import BAR_WORDS, DEFAULT_STEPS, run_study
         from .validation.hover_wake_ensemble import DATA_DIR
 
         steps = DEFAULT_STEPS if args.steps is None else _int_list(args.steps, "--steps")
@@ -245,7 +245,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
         rows += [(f"{c.steps_per_cycle} against {st.reference} steps: mean force (drag, lift) change",
                   f"({100 * c.force.delta[0]:+.2f} %, {100 * c.force.delta[1]:+.2f} %) of |F|, |delta| "
                   f"{100 * c.force.norm:.2f} %, 95 % ellipse {100 * c.force.nearest:.2f} .. "
-                  f"{100 * c.force.farthest:.2f} % ({c.force.verdict})") for c in st.changes if c.force is not None]
+                  f"{100 * c.force.farthest:.2f} % ({BAR_WORDS.get(c.force.verdict, c.force.verdict)})")
+                 for c in st.changes if c.force is not None]
         chk = st.ensemble
         rows.append((f"{st.reference}-step arm against the wake ensemble's {chk.runs} stored unmanaged runs",
                      f"lift {pct(chk.lift, chk.lift_se)}, drag {pct(chk.drag, chk.drag_se)} (1 SE; no pairs)"))
@@ -380,8 +381,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "over an ensemble of rotation phases (hours; resumable); hover-step-convergence: the "
                         "unmanaged 20-cycle hover's mean forces at several time steps, over an ensemble (hours; "
                         "resumable); hover-start-convergence: the hover's first cycle from rest at 150-1800 steps "
-                        "per cycle, one run each (about 2 min); hover-wake-summary: every merge rule tried on the "
-                        "20-cycle hover, from the shipped ensembles, as a table and a figure (no runs, seconds)")
+                        "per cycle, one run each (about 2 min); hover-wake-summary: every shipped merge rule on the "
+                        "20-cycle hover, from the shipped ensembles, as a table and a figure (no runs but the "
+                        "fingerprint probes; seconds)")
     v.add_argument("--out-dir", default=".", help="folder for the PNGs (default .; section, beam, robofly and "
                    "sweep-rotation need it to exist, the others create it)")
     v.add_argument("--quick", action="store_true", help="all: the cheap checks and figures only (seconds)")

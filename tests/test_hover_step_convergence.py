@@ -43,16 +43,16 @@ def test_a_scaled_arm_gives_its_scale_exactly():
 def test_the_mean_force_change_is_the_force_vector_change():
     """Each arm's mean force vector (drag, lift), computed here: the step change of the mean force is
     (F_arm - F_150) / |F_150|; with every run of the arm scaled by one factor in lift and drag its 95 %
-    ellipse hugs |delta| = factor - 1, so 10 % fails the 3 % bar and 1 % passes; below 3 members, none."""
+    ellipse hugs |delta| = factor - 1, so 4 % fails the 3 % bar and 1 % passes; below 3 members, none."""
     rng = np.random.default_rng(5)
     lift = 0.28 + 0.07 * rng.standard_normal(30)
     drag = 1.95 + 0.1 * rng.standard_normal(30)
     recs = [_run(150, k, lift[k], drag[k]) for k in range(30)]
-    recs += [_run(300, k, 1.1 * lift[k], 1.1 * drag[k]) for k in range(30)]
+    recs += [_run(300, k, 1.04 * lift[k], 1.04 * drag[k]) for k in range(30)]
     recs += [_run(75, k, 1.01 * lift[k], 1.01 * drag[k]) for k in range(30)]
     by = {c.steps_per_cycle: c for c in hsc.summarise_study(_runs(recs), "delayed").changes}
     f150 = np.array([drag.mean(), lift.mean()])
-    for steps, factor, verdict in ((300, 1.1, "fail"), (75, 1.01, "pass")):
+    for steps, factor, verdict in ((300, 1.04, "fail"), (75, 1.01, "pass")):
         f = by[steps].force
         assert np.allclose(f.delta, (factor - 1.0) * f150 / np.linalg.norm(f150), rtol=1e-9, atol=1e-15)
         assert f.norm == pytest.approx(factor - 1.0, rel=1e-9)
@@ -184,6 +184,21 @@ def test_cli_study_prints_the_changes(tmp_path, capsys):
     assert "--steps = '75;150': expected integers" in capsys.readouterr().err
     assert cli.main(["validate", "section", "--members", "3", "--out-dir", str(tmp_path)]) == 2
     assert "hover-step-convergence suite only" in capsys.readouterr().err
+
+
+def test_cli_prints_the_mean_force_change_of_the_shipped_study(tmp_path, capsys):
+    """Over the shipped delayed study (read, nothing run): a row per arm with the mean-force change and its
+    ellipse, in the study's words for the verdict."""
+    model = hwe.model_fingerprint("delayed")
+    runs = hsc.load_runs(tmp_path, "delayed", 20, model)
+    if len(hsc.complete_members(runs, hsc.DEFAULT_STEPS)[0]) < 3:
+        pytest.skip("no shipped step-study runs under this machine's model fingerprint")
+    assert cli.main(["validate", "hover-step-convergence", "--timing", "delayed", "--members", "2",
+                     "--out-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if "mean force (drag, lift) change" in line]
+    assert len(rows) == 2 and all("95 % ellipse" in r and "|delta|" in r for r in rows)
+    assert any("(within the bar)" in r for r in rows) and not any("(pass)" in r for r in rows)
 
 
 def test_shipped_study_runs_reproduce_on_this_machine():

@@ -1,4 +1,4 @@
-"""The summary of every merge rule tried on the 20-cycle 2-D hover (fmav_mujoco.validation.hover_wake_summary),
+"""The summary of every shipped merge rule on the 20-cycle 2-D hover (fmav_mujoco.validation.hover_wake_summary),
 against hand computations on synthetic member files and against the ensemble check on the shipped ones."""
 
 import json
@@ -127,11 +127,30 @@ def test_below_three_pairs_the_mean_force_is_not_judged(tmp_path):
     assert np.isfinite(r.force_delta).all()
 
 
-def test_settings_that_differ_only_in_how_they_are_written_are_one_rule():
-    assert hws.normal_settings({**OLDEST, "gamma_max": 1}) == hws.normal_settings({**OLDEST, "gamma_max": 1.0,
-                                                                                  "hard_rule": "oldest"})
-    assert hws.normal_settings(CHECK) == hws.normal_settings({**CHECK, "v0": 1e-3, "core_growth": False})
-    assert hws.normal_settings(CHECK) != hws.normal_settings(OLDEST)
+def test_settings_that_differ_only_in_how_they_are_written_are_one_rule(tmp_path):
+    """As the grouping sees them (JSON text of the normalised settings): 1 and 1.0, an implied "oldest"
+    and the defaults named or not are one rule; records so written in one file form one group."""
+    assert _key({**OLDEST, "gamma_max": 1}) == _key({**OLDEST, "gamma_max": 1.0, "hard_rule": "oldest"})
+    assert _key({**OLDEST, "hard": 600.0}) == _key(OLDEST)
+    assert _key(CHECK) == _key({**CHECK, "v0": 1e-3, "core_growth": False})
+    assert _key(CHECK) != _key(OLDEST)
+    recs = [{"k": k, "model": "m", "settings": {**OLDEST, "gamma_max": 1 if k % 2 else 1.0},
+             "managed": _run(0.8, 1.3), "unmanaged": _run(0.7 + 0.05 * k, 1.3)} for k in range(4)]
+    _write(hwe.member_path(tmp_path, "advanced", 20, 150), recs)
+    (r,), _ = hws.shipped_results(tmp_path, ("advanced",), model=lambda t: "m", core_model=lambda t: "c")
+    assert r.pairs == 4
+
+
+def test_a_core_mismatch_drops_the_managed_run_but_not_the_unmanaged_one(tmp_path):
+    """The unmanaged runs stored in core-growth records of another core fingerprint still pair with
+    another rule's managed runs of the same k."""
+    core = hwe.merge_settings((("core_growth", True), ("hard", 2000), ("limit", 2000)))
+    recs = [{"k": k, "model": "m", "core_model": "old", "settings": core, "managed": _run(0.8, 1.3),
+             "unmanaged": _run(0.7 + 0.05 * k, 1.3)} for k in range(4)]
+    recs += [{"k": k, "model": "m", "settings": CHECK, "managed": _run(0.75, 1.3)} for k in range(4)]
+    _write(hwe.member_path(tmp_path, "delayed", 20, 150), recs)
+    (r,), skipped = hws.shipped_results(tmp_path, ("delayed",), model=lambda t: "m", core_model=lambda t: "new")
+    assert r.is_check and r.pairs == 4 and skipped == 4
 
 
 def test_a_core_growth_rule_needs_its_core_fingerprint(tmp_path):
@@ -153,6 +172,24 @@ def test_rule_labels():
     assert hws.rule_label(same) == "same-sign above 2000"
     assert hws.rule_label({**same, "core_growth": True, "near": 1.5, "gamma_max": 1.0}) == (
         "same-sign above 2000, cap 1, near 1.5 c, core growth")
+
+
+def _result(**changes):
+    base = dict(timing="delayed", settings=hws.normal_settings(CHECK), is_check=False, pairs=10, managed_only=0,
+                diverged=0, lift=-0.05, lift_se=0.01, drag=0.001, drag_se=0.003, q=2.26, lift_verdict="fail",
+                drag_verdict="pass", verdict="fail", force_delta=(0.001, -0.007), force_nearest=0.004,
+                force_farthest=0.012, force_verdict="undecided")
+    return hws.VariantResult(**{**base, **changes})
+
+
+def test_each_panel_takes_its_own_verdicts_colour():
+    assert hws.panel_colours(_result()) == (hws._COLOURS["fail"], hws._COLOURS["pass"], hws._COLOURS["undecided"])
+
+
+def test_a_pipe_in_a_label_stays_inside_its_cell():
+    r = _result(settings={**hws.normal_settings(CHECK), "hard_rule": "a|b"})
+    row = hws.table_markdown([r]).splitlines()[2]
+    assert "a\\|b" in row and row.replace("\\|", "").count("|") == 11
 
 
 def test_table_and_figure(synthetic, tmp_path):

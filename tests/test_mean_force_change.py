@@ -191,3 +191,19 @@ def test_batch_means_error_sees_correlated_neighbours():
     assert math.isnan(force_change(*_synthetic(rng, 15, [0.0, 0.0])).batch_standard_error[0])
     with pytest.raises(ValueError, match="block"):
         force_change(*arms, block=0)
+
+
+def test_degenerate_scatter_gives_an_ellipse_not_an_error():
+    """Identical arms (every pair's change exactly 0) and arms a constant apart leave the delta-method
+    covariance singular, where rounding gives an eigenvalue just below 0: the ellipse is then a point
+    or a segment (formerly a ValueError). The change is the constant's, by hand."""
+    rng = np.random.default_rng(11)
+    drag = 1.9 + 0.1 * rng.standard_normal(40)
+    lift = 0.3 + 0.08 * rng.standard_normal(40)
+    same = force_change(drag, lift, drag, lift)
+    assert same.norm == 0.0 and same.farthest < 1e-9 and same.verdict == "pass"
+    shifted = force_change(drag + 0.1, lift + 0.05, drag, lift)
+    expected = np.array([0.1, 0.05]) / np.hypot(drag.mean(), lift.mean())
+    assert np.allclose(shifted.delta, expected, rtol=1e-12)
+    assert shifted.nearest <= np.linalg.norm(expected) <= shifted.farthest
+    assert np.linalg.eigvalsh(shifted.covariance).min() >= 0.0

@@ -231,9 +231,13 @@ class StudySummary:
     ensemble: EnsembleCheck | None = None  # set by run_study: the reference arm against the wake ensemble
 
 
+#: a verdict against the bar in the study's words ("undecided" stays)
+BAR_WORDS = {"pass": "within the bar", "fail": "outside the bar"}
+
+
 def _verdict(change: float, se: float, dof: float, bar: float) -> str:
     v = hwe.verdict(change, se, bar, dof)
-    return {"pass": "within the bar", "fail": "outside the bar"}.get(v, v)
+    return BAR_WORDS.get(v, v)
 
 
 def summarise_study(runs: dict[tuple[int, int], dict], timing: str, steps: tuple[int, ...] = DEFAULT_STEPS,

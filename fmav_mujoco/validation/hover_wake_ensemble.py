@@ -116,10 +116,11 @@ bar on the drag. Why it is taken all the same:
   the force, a vector. Lift and drag each within 3 % implies the force within 3 %, not the reverse;
   the 45-degree check asks both components and passes either way.
 - For the delayed timing the per-component bar asks the merge to hold a mean C_L of 0.28 to 0.008.
-  Halving the step moves the same unmanaged run's lift by +12.9 % +- 6.3 % (300 against 150 steps per
-  cycle, :mod:`.hover_step_convergence`; 95 % +0.4 .. +25 %, so a change as small as 0.001 in C_L is
-  not excluded), and its mean force by 1.87 % of |F| (95 % ellipse 0.65 .. 4.05 %, undecided; computed
-  after that study's look), of the order of what merging does (0.56 .. 2.39 %).
+  Halving the step moves the unmanaged ensemble's mean lift by +12.9 % +- 6.3 % (300 against 150 steps
+  per cycle, :mod:`.hover_step_convergence`; 95 % +0.4 .. +25 %, so a change as small as 0.001 in C_L
+  is not excluded), and its mean force by 1.87 % of |F| (95 % ellipse 0.65 .. 4.05 %, undecided;
+  computed after that study's look), of the order of what merging does (0.56 .. 2.39 %). That step
+  change is not shown to be below the adopted 3 % either: the argument is about scale, not a proof.
 - The mean-force reading was declared before the fresh pairs that decide it were run and was decided
   at one look on them alone; it was not tuned on them.
 

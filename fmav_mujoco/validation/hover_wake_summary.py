@@ -41,6 +41,9 @@ TIMINGS = ("advanced", "symmetric", "delayed")
 #: the ensembles' setup: cycles per run and steps per cycle
 CYCLES, STEPS_PER_CYCLE = 20, 150
 _COLOURS = {"pass": "C2", "undecided": "C1", "fail": "C3"}
+#: what the count of records left out covers (see :func:`shipped_results`)
+_LEFT_OUT = ("another fingerprint, no settings, a core-growth run of another core fingerprint, or a rule with no "
+             "unmanaged run")
 #: what a record's settings mean where they do not name a field (records predating the field)
 _IMPLIED = {"hard_rule": "oldest", "v0": 1e-3, "core_growth": False}
 
@@ -216,6 +219,11 @@ def table_markdown(results: list[VariantResult]) -> str:
     return "\n".join(lines)
 
 
+def panel_colours(r: VariantResult) -> tuple[str, str, str]:
+    """The figure's colours of one row: the lift's, the drag's and the mean force's own verdict."""
+    return _COLOURS[r.lift_verdict], _COLOURS[r.drag_verdict], _COLOURS[r.force_verdict]
+
+
 def plot_summary(results: list[VariantResult], png_path: str | Path, bar: float = hwe.BAR) -> Path:
     """PNG: one row per rule and timing; the lift and drag changes with their 95 % intervals, and the
     mean-force change's |delta| range over its 95 % ellipse, against the bar (dashed); colour: each
@@ -235,11 +243,11 @@ def plot_summary(results: list[VariantResult], png_path: str | Path, bar: float 
         ax.axvline(0.0, color="0.5", lw=0.6)
         ax.set_xlabel(title)
     for yi, r in zip(y, rows):
-        for ax, v, se, verdict in ((axes[0], r.lift, r.lift_se, r.lift_verdict),
-                                   (axes[1], r.drag, r.drag_se, r.drag_verdict)):
-            ax.errorbar(100 * v, yi, xerr=100 * r.q * se, fmt="o", color=_COLOURS[verdict], ms=4, capsize=2)
+        lift_colour, drag_colour, force_colour = panel_colours(r)
+        for ax, v, se, colour in ((axes[0], r.lift, r.lift_se, lift_colour), (axes[1], r.drag, r.drag_se, drag_colour)):
+            ax.errorbar(100 * v, yi, xerr=100 * r.q * se, fmt="o", color=colour, ms=4, capsize=2)
         if math.isfinite(r.force_farthest):
-            axes[2].plot([100 * r.force_nearest, 100 * r.force_farthest], [yi, yi], color=_COLOURS[r.force_verdict],
+            axes[2].plot([100 * r.force_nearest, 100 * r.force_farthest], [yi, yi], color=force_colour,
                          lw=3, solid_capstyle="butt")
     axes[0].set_yticks(y)
     axes[0].set_yticklabels([f"{r.timing}: {r.label} [{r.pairs}]" for r in rows], fontsize=8)
@@ -268,11 +276,10 @@ def write_summary(out_dir: str | Path, data_dir: str | Path = hwe.DATA_DIR,
     results, skipped = shipped_results(data_dir)
     if not results:
         raise ValueError(f"no shipped ensemble member under this machine's model fingerprints in {data_dir} "
-                         f"({skipped} records of other fingerprints)")
-    note = (f"\n\nOver all shipped complete pairs of the current model fingerprints ({skipped} records of other "
-            "fingerprints left out); where a stopping rule fixed a look, the checks' own numbers are those of "
-            "the look.\n")
+                         f"({skipped} records left out: {_LEFT_OUT})")
+    note = (f"\n\nOver all shipped complete pairs of the current model fingerprints ({skipped} records left out: "
+            f"{_LEFT_OUT}); where a stopping rule fixed a look, the checks' own numbers are those of the look.\n")
     md = out / "hover_wake_summary.md"
-    md.write_text("# 20-cycle 2-D hover wake management: every merge rule\n\n" + table_markdown(results) + note)
+    md.write_text("# 20-cycle 2-D hover wake management: every shipped merge rule\n\n" + table_markdown(results) + note)
     png = plot_summary(results, out / "hover_wake_summary.png")
     return results, md, png

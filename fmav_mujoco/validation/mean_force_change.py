@@ -181,10 +181,16 @@ def force_change(drag_managed: np.ndarray, lift_managed: np.ndarray, drag_unmana
         return ForceChange(n, *means, norm, np.full((2, 2), math.inf), math.inf, 0.0, math.inf, "undecided", bar)
     # d delta / d f_m = I / |f_u|; d delta / d f_u = -(I + delta u^T) / |f_u|, u = f_u / |f_u|
     jac = np.hstack([np.eye(2), -(np.eye(2) + np.outer(delta, f_u / size))]) / size
-    cov = jac @ (np.cov(x.T) / n) @ jac.T
+    pair_cov = np.cov(x.T) / n
+    cov = jac @ pair_cov @ jac.T
     # J C J^T is positive semi-definite; rounding can leave a tiny negative eigenvalue where the pairs'
-    # scatter is (nearly) degenerate, which the ellipse would refuse
+    # scatter is (nearly) degenerate (identical arms, or arms a constant apart), which the ellipse
+    # would refuse: such eigenvalues are set to 0 (the rounding scale: the terms that cancel, |J| |C| |J|^T),
+    # anything more negative is an error
     w, v = np.linalg.eigh(0.5 * (cov + cov.T))
+    scale = float(np.trace(np.abs(jac) @ np.abs(pair_cov) @ np.abs(jac).T))
+    if w.min() < -1e-9 * max(scale, 1e-300):
+        raise ValueError(f"the change's covariance is not positive semi-definite (eigenvalues {w})")
     cov = (v * np.clip(w, 0.0, None)) @ v.T
     radius = hotelling_radius95(n)
     nearest, farthest = ellipse_norm_range(delta, cov, radius)
