@@ -574,7 +574,6 @@ def section_hover_wake_mean_force(timing: str) -> CheckResult:
     after those pairs were seen, so a reading, not a decision). Measured: the largest |delta| on the
     ellipse. Shipped members of this machine kind's fingerprint only, as the ensemble check."""
     from . import hover_wake_ensemble as hwe
-    from .mean_force_change import force_change
 
     model = hwe.model_fingerprint(timing)
     members, other = hwe.stored_members(hwe.DATA_DIR, timing, HOVER_WAKE_CYCLES, 150, model=model, data_dirs=())
@@ -589,9 +588,7 @@ def section_hover_wake_mean_force(timing: str) -> CheckResult:
                   f"run fmav validate hover-wake-ensemble --timing {timing}")
         farthest, verdict = math.inf, "undecided"
     else:
-        arm = {a: np.array([[r[a][2], r[a][0]] for r in done]) for a in ("managed", "unmanaged")}
-        fc = force_change(arm["managed"][:, 0], arm["managed"][:, 1], arm["unmanaged"][:, 0], arm["unmanaged"][:, 1],
-                          hwe.BAR, hwe.BATCH)
+        fc = hwe.pairs_force_change(done)
         sd = np.sqrt(np.diag(fc.covariance))
         detail = (f"{fc.pairs} complete pairs ({scope}, k {done[0]['k']}-{done[-1]['k']}) under fingerprint {model} "
                   f"({unused}); "

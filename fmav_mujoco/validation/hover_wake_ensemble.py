@@ -290,6 +290,8 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from .mean_force_change import ForceChange, force_change
+
 #: the acceptance bar of issue 3 on the change of the mean lift (and drag)
 BAR = 0.03
 #: the merge settings a variant may change (the swept segment and the rest stay the check's)
@@ -686,6 +688,16 @@ def verdict(change: float, standard_error: float, bar: float = BAR, dof: float =
 def complete_members(members: list[dict]) -> list[dict]:
     """The members whose managed and unmanaged runs both finished, in order of k."""
     return sorted((r for r in members if r.get("managed") and r.get("unmanaged")), key=lambda r: r["k"])
+
+
+def pairs_force_change(done: list[dict], bar: float = BAR) -> ForceChange:
+    """The mean-force change (:func:`.mean_force_change.force_change`, batch means over :data:`BATCH`
+    neighbours) of complete pairs: records whose "managed" and "unmanaged" are [mean C_L, max |C_L|,
+    mean drag coefficient, count], in the order given (the ladder's)."""
+    arm = {a: np.array([[r[a][2], r[a][0]] for r in done], dtype=float).reshape(-1, 2)
+           for a in ("managed", "unmanaged")}
+    return force_change(arm["managed"][:, 0], arm["managed"][:, 1], arm["unmanaged"][:, 0], arm["unmanaged"][:, 1],
+                        bar, BATCH)
 
 
 def _diverged(rec: dict) -> bool:

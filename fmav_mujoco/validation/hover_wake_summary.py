@@ -35,7 +35,6 @@ from typing import Callable
 import numpy as np
 
 from . import hover_wake_ensemble as hwe
-from .mean_force_change import force_change
 
 TIMINGS = ("advanced", "symmetric", "delayed")
 #: the ensembles' setup: cycles per run and steps per cycle
@@ -160,9 +159,7 @@ def summarise_variant(timing: str, settings: Settings, is_check: bool, members: 
     done = hwe.complete_members([r for r in members if r.get("managed") is not None and r.get("unmanaged") is not None])
     delta, nearest, farthest, force_verdict = (math.nan, math.nan), math.nan, math.nan, "undecided"
     if done:
-        arm = {a: np.array([[r[a][2], r[a][0]] for r in done]) for a in ("managed", "unmanaged")}
-        fc = force_change(arm["managed"][:, 0], arm["managed"][:, 1], arm["unmanaged"][:, 0],
-                          arm["unmanaged"][:, 1], hwe.BAR, hwe.BATCH)
+        fc = hwe.pairs_force_change(done)
         delta = fc.delta
         if len(done) >= 3:
             nearest, farthest, force_verdict = fc.nearest, fc.farthest, fc.verdict
