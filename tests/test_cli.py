@@ -56,7 +56,7 @@ def test_validate_section_writes_its_figures(tmp_path, capsys):
     names = sorted(p.name for p in tmp_path.glob("*.png"))
     assert names == ["section_added_mass.png", "section_convergence.png", "section_delayed_stall.png",
                      "section_delayed_stall_resolved.png", "section_hover.png", "section_hover_mean_force.png",
-                     "section_kelvin.png", "section_rotation.png",
+                     "section_hover_wake_summary.png", "section_kelvin.png", "section_rotation.png",
                      "section_wagner.png", "section_wake_management.png"]
     assert "wagner: max |Phi - Jones|" in capsys.readouterr().out
 

@@ -255,10 +255,22 @@ def _hover_mean_force(out: Path, say, timings: tuple[str, ...] | None = None) ->
     return _save(fig, out, "section_hover_mean_force.png")
 
 
+def _hover_wake_summary(out: Path, say) -> Path:
+    """Every shipped merge rule of the 20-cycle hover (:mod:`.hover_wake_summary`): the lift, drag and
+    mean-force changes against the unmanaged wake with their 95 % intervals. Reads the shipped members
+    of this machine's fingerprints (no runs; an empty figure where there are none)."""
+    from .hover_wake_summary import plot_summary, shipped_results
+
+    results, skipped = shipped_results()
+    say(f"  hover wake summary: {len(results)} rows of rule and timing ({skipped} records left out)")
+    return plot_summary(results, out / "section_hover_wake_summary.png")
+
+
 CASES: dict[str, Callable] = {"wagner": _wagner, "delayed_stall": _delayed_stall,
                               "delayed_stall_resolved": _delayed_stall_resolved, "convergence": _convergence,
                               "wake_management": _wake_management, "kelvin": _kelvin, "added_mass": _added_mass,
-                              "rotation": _rotation, "hover": _hover, "hover_mean_force": _hover_mean_force}
+                              "rotation": _rotation, "hover": _hover, "hover_mean_force": _hover_mean_force,
+                              "hover_wake_summary": _hover_wake_summary}
 
 
 def write_section_validation(out_dir: str | Path, progress: Callable[[str], None] | None = None) -> list[Path]:
