@@ -114,7 +114,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from . import hover_wake_ensemble as hwe
-from .mean_force_change import ForceChange, force_change
+from .mean_force_change import ForceChange
 
 PHASE_STEP = 1e-6
 _FIRST_LADDER = 1e-6  # the phase step of records that do not store their phase offset
@@ -270,8 +270,7 @@ def summarise_study(runs: dict[tuple[int, int], dict], timing: str, steps: tuple
         (lc, ls, lb), (dc, ds, db) = res
         force = None
         if len(good) >= 3:
-            arm, ref = (np.array([[v[2], v[0]] for v in arms[x].values()]) for x in (s, reference))
-            force = force_change(arm[:, 0], arm[:, 1], ref[:, 0], ref[:, 1], bar, hwe.BATCH)
+            force = hwe.runs_force_change(list(arms[s].values()), list(arms[reference].values()), bar)
         out.changes.append(ArmChange(s, lc, ls, lb, dc, ds, db, _verdict(lc, ls, dof, bar), _verdict(dc, ds, dof, bar),
                                      force))
     return out

@@ -690,14 +690,17 @@ def complete_members(members: list[dict]) -> list[dict]:
     return sorted((r for r in members if r.get("managed") and r.get("unmanaged")), key=lambda r: r["k"])
 
 
-def pairs_force_change(done: list[dict], bar: float = BAR) -> ForceChange:
+def runs_force_change(changed: list, reference: list, bar: float = BAR) -> ForceChange:
     """The mean-force change (:func:`.mean_force_change.force_change`, batch means over :data:`BATCH`
-    neighbours) of complete pairs: records whose "managed" and "unmanaged" are [mean C_L, max |C_L|,
-    mean drag coefficient, count], in the order given (the ladder's)."""
-    arm = {a: np.array([[r[a][2], r[a][0]] for r in done], dtype=float).reshape(-1, 2)
-           for a in ("managed", "unmanaged")}
-    return force_change(arm["managed"][:, 0], arm["managed"][:, 1], arm["unmanaged"][:, 0], arm["unmanaged"][:, 1],
-                        bar, BATCH)
+    neighbours) of one arm of runs against another, run for run in the order given (the ladder's):
+    each run's summary is [mean C_L, max |C_L|, mean drag coefficient, count] (:func:`run_summary`)."""
+    arm, ref = (np.array([[r[2], r[0]] for r in runs], dtype=float).reshape(-1, 2) for runs in (changed, reference))
+    return force_change(arm[:, 0], arm[:, 1], ref[:, 0], ref[:, 1], bar, BATCH)
+
+
+def pairs_force_change(done: list[dict], bar: float = BAR) -> ForceChange:
+    """:func:`runs_force_change` of complete pairs, managed against unmanaged (records with both)."""
+    return runs_force_change([r["managed"] for r in done], [r["unmanaged"] for r in done], bar)
 
 
 def _diverged(rec: dict) -> bool:
